@@ -1,0 +1,22 @@
+"""The Python API one level above the numba core.
+
+>>> from cbca.api import Agent, Strategy, Circle, simulate  # doctest: +SKIP
+"""
+
+from cbca.api.model import Agent, Strategy
+from cbca.api.simulation import Broken, PairResult, Result, simulate
+from cbca.api.trajectories import Circle, FigureEight, Line, SetPoint, Waypoints
+
+__all__ = [
+    "Agent",
+    "Broken",
+    "Circle",
+    "FigureEight",
+    "Line",
+    "PairResult",
+    "Result",
+    "SetPoint",
+    "Strategy",
+    "Waypoints",
+    "simulate",
+]

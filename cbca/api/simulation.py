@@ -1,0 +1,420 @@
+"""``simulate``: validate agents, pack them for the numba core, run it, build a Result."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cbca.api.guarantee import PairGuarantee, pair_guarantees
+from cbca.api.model import BEYOND_R, SAMPLING_LAWS, Agent
+from cbca.behaviours.base import PackContext, ParamError
+from cbca.errors import SimulationError
+
+
+@dataclass
+class Broken:
+    """A broken assumption of the theorem seen during the run (does not stop it)."""
+
+    kind: str  # "speed" (an agent faster than assumed), "tracking" ((4.5)), "lemma_4_1"
+    agent: str
+    time: float  # first time it was seen (s)
+    excess: float  # by how much, at most (units of the quantity)
+    message: str
+
+
+@dataclass
+class PairResult:
+    a: str
+    b: str
+    min_distance: float
+    min_distance_time: float
+    r: float
+    r_bar: float
+    theorem: str
+    chapter_conditions_hold: bool
+    guaranteed: bool
+    entered_omega: bool
+    conditions: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+
+@dataclass
+class Result:
+    """Everything one run produced.
+
+    Arrays over records (every ``record_every``-th step and the last): ``times`` (M,),
+    ``positions``, ``velocities``, ``controls`` (M, N, n), ``ua_norm``, ``gamma``,
+    ``tracking_error`` (M, N). Event tables: ``observations`` (rows t, observer, observed,
+    T_k, distance, observed 0/1, y (3)), ``far_ticks`` (t, observer, T), ``gamma_switches``
+    (t, agent, h_gamma, gamma), ``region_events`` (t, a, b, code, d; code +1/-1 enter/leave
+    W, +2/-2 enter/leave Omega), ``coincidences`` (t, observer, observed).
+    """
+
+    names: tuple[str, ...]
+    dim: int
+    dt: float
+    duration: float
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    controls: np.ndarray
+    ua_norm: np.ndarray
+    gamma: np.ndarray
+    tracking_error: np.ndarray
+    observations: np.ndarray
+    far_ticks: np.ndarray
+    gamma_switches: np.ndarray
+    region_events: np.ndarray
+    coincidences: np.ndarray
+    pairs: list[PairResult]
+    agent_stats: np.ndarray
+    final_positions: np.ndarray
+    final_velocities: np.ndarray
+    broken: list[Broken]
+    strategy_agents: tuple[int, ...]
+    sampling: tuple[str, ...]
+
+    @property
+    def min_distance(self) -> float:
+        ps = [p for p in self.pairs if p.r > 0] or self.pairs
+        return min(p.min_distance for p in ps)
+
+    @property
+    def closest_pair(self) -> PairResult:
+        ps = [p for p in self.pairs if p.r > 0] or self.pairs
+        return min(ps, key=lambda p: p.min_distance - p.r)
+
+    @property
+    def entered_omega(self) -> bool:
+        return any(p.entered_omega for p in self.pairs)
+
+    @property
+    def guaranteed(self) -> bool:
+        ps = [p for p in self.pairs if p.r > 0]
+        return bool(ps) and all(p.guaranteed for p in ps) and not self.broken
+
+    @property
+    def chapter_conditions_hold(self) -> bool:
+        ps = [p for p in self.pairs if p.r > 0]
+        return bool(ps) and all(p.chapter_conditions_hold for p in ps)
+
+    def Tk(self, observer: int | None = None, observed: int | None = None) -> np.ndarray:
+        o = self.observations
+        m = np.ones(len(o), bool)
+        if observer is not None:
+            m &= o[:, 1] == observer
+        if observed is not None:
+            m &= o[:, 2] == observed
+        return o[m, 3]
+
+    def speed(self, agent: int) -> np.ndarray:
+        return np.linalg.norm(self.velocities[:, agent], axis=1)
+
+    def control_norm(self, agent: int) -> np.ndarray:
+        return np.linalg.norm(self.controls[:, agent], axis=1)
+
+    def distance(self, a: int, b: int) -> np.ndarray:
+        return np.linalg.norm(self.positions[:, a] - self.positions[:, b], axis=1)
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+
+def _load_core():
+    # Imported here: the core compiles (or loads from the numba cache) on first use.
+    from cbca.behaviours import kernels
+    from cbca.core import sampling, simulate
+    from cbca.core._jit import N_BEHAVIOUR_SLOTS, N_LAW_SLOTS
+
+    return kernels, sampling, simulate, N_BEHAVIOUR_SLOTS, N_LAW_SLOTS
+
+
+def _check_agents(agents: list[Agent], duration: float, dt: float) -> int:
+    if len(agents) < 2:
+        raise ValueError("a run needs at least two agents")
+    names = [a.name for a in agents]
+    if len(set(names)) != len(names):
+        raise ValueError(f"agent names must be unique: {names}")
+    n = len(agents[0].position)
+    if n not in (2, 3):
+        raise ValueError(f"dimension must be 2 or 3, got {n}")
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be finite and > 0, got {duration}")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be finite and > 0, got {dt}")
+    for a in agents:
+        if len(a.position) != n or len(a.velocity) != n:
+            raise ValueError(f"agent {a.name!r}: position and velocity need {n} components")
+        if not all(math.isfinite(v) for v in a.position + a.velocity):
+            raise ValueError(f"agent {a.name!r}: position and velocity must be finite")
+        if a.runs_strategy:
+            s = a.strategy
+            if s is None:
+                raise ValueError(f"agent {a.name!r} runs the strategy but has no Strategy")
+            for k in (
+                "mu",
+                "eta_x",
+                "R",
+                "T0",
+                "rho",
+                "eta_y",
+                "r",
+                "theta",
+                "kappa_g",
+                "mu_g",
+                "first_sample",
+                "epsilon",
+                "sigma",
+            ):
+                v = getattr(s, k)
+                if not math.isfinite(v):
+                    raise ValueError(f"agent {a.name!r}: {k} must be finite, got {v}")
+            if not (
+                s.mu > 0 and s.eta_x > 0 and s.R > 0 and s.T0 > 0 and s.kappa_g > 0 and s.mu_g > 0
+            ):
+                raise ValueError(f"agent {a.name!r}: mu, eta_x, R, T0, kappa_g, mu_g must be > 0")
+            if not 0 < s.rho < 1:
+                raise ValueError(f"agent {a.name!r}: rho must be in (0, 1), got {s.rho}")
+            if not 0 < s.r < s.R:
+                raise ValueError(f"agent {a.name!r}: r must be in (0, R), got {s.r}")
+            if not (s.theta > 0 and s.r_bar < s.R):
+                raise ValueError(f"agent {a.name!r}: theta must be > 0 with r_bar < R")
+            if s.eta_y < 0 or s.first_sample < 0:
+                raise ValueError(f"agent {a.name!r}: eta_y and first_sample must be >= 0")
+            if s.h >= s.R:
+                raise ValueError(f"agent {a.name!r}: h = {s.h:g} must be < R = {s.R:g} (4.6)")
+            if s.sampling not in SAMPLING_LAWS:
+                raise ValueError(f"agent {a.name!r}: unknown sampling law {s.sampling!r}")
+            if s.sampling == "fixed" and not (s.period and s.period > 0):
+                raise ValueError(f"agent {a.name!r}: sampling 'fixed' needs period > 0")
+            if s.beyond_R not in BEYOND_R:
+                raise ValueError(f"agent {a.name!r}: beyond_R must be one of {BEYOND_R}")
+            if s.deadlock and not (0 < s.epsilon < 1 and s.sigma > 0):
+                raise ValueError(f"agent {a.name!r}: (4.24) needs epsilon in (0, 1), sigma > 0")
+    return n
+
+
+def simulate(
+    agents: list[Agent],
+    duration: float,
+    dt: float,
+    *,
+    record_every: int = 1,
+) -> Result:
+    """Run the agents for ``duration`` seconds with step ``dt`` (RK4, see cbca.core).
+
+    Raises ``ValueError`` on inconsistent input, :class:`cbca.behaviours.base.ParamError`
+    on bad behaviour parameters and :class:`SimulationError` when the state stops being
+    finite (with the agent and the time). Broken assumptions of the theorem do not raise:
+    they are in ``Result.broken`` and make the run not guaranteed.
+    """
+    n = _check_agents(agents, duration, dt)
+    n_steps = int(round(duration / dt))
+    if n_steps < 1 or abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
+        raise ValueError(f"duration ({duration}) must be a whole number of steps dt ({dt})")
+    record_every = max(1, int(record_every))
+    kernels, sampling, core, NB, NL = _load_core()
+    N = len(agents)
+    names = tuple(a.name for a in agents)
+
+    # behaviour kernels: one slot per distinct kernel, in order of first use
+    slots: list = []
+    kind = np.zeros(N, np.int64)
+    beh_slot = np.zeros(N, np.int64)
+    rows = []
+    for i, a in enumerate(agents):
+        ctx = PackContext(names, n, a.name)
+        if a.runs_strategy:
+            kind[i] = core.KIND_STRATEGY
+            rows.append(np.zeros(1))
+            continue
+        kind[i] = core.KIND_BEHAVIOUR
+        a.behaviour.check(ctx, np.array(a.position))
+        k = a.behaviour.kernel()
+        if k not in slots:
+            if len(slots) == NB:
+                raise ValueError(f"a run can use at most {NB} distinct behaviour kernels")
+            slots.append(k)
+        beh_slot[i] = slots.index(k)
+        rows.append(np.asarray(a.behaviour.pack(ctx), dtype=float))
+    behs = tuple(slots + [kernels.idle] * (NB - len(slots)))
+    BP = np.zeros((N, max(len(r) for r in rows)))
+    for i, r in enumerate(rows):
+        BP[i, : len(r)] = r
+
+    # strategy and law parameters
+    law_names = list(sampling.LAWS)
+    laws = tuple(sampling.LAWS[k][0] for k in law_names)
+    laws = laws + (sampling.continuous_law,) * (NL - len(laws))
+    SP = np.zeros((N, core.N_SP))
+    LP = np.zeros((N, sampling.N_LP))
+    law_slot = np.zeros(N, np.int64)
+    speed_limit = np.full(N, np.inf)
+    eta_y_assumed = [a.strategy.eta_y for a in agents if a.runs_strategy]
+    for i, a in enumerate(agents):
+        if not a.runs_strategy:
+            others = [b.strategy.eta_y for b in agents if b.runs_strategy and b is not a]
+            speed_limit[i] = min(others) if others else np.inf
+            continue
+        s = a.strategy
+        SP[i, core.SP_MU] = s.mu
+        SP[i, core.SP_ETA_X] = s.eta_x
+        SP[i, core.SP_KAPPA] = s.kappa
+        SP[i, core.SP_R] = s.R
+        SP[i, core.SP_r] = s.r
+        SP[i, core.SP_H] = s.h
+        SP[i, core.SP_KAPPA_A] = s.kappa_a
+        SP[i, core.SP_KAPPA_G] = s.kappa_g
+        SP[i, core.SP_MU_G] = s.mu_g
+        SP[i, core.SP_EPSILON] = s.epsilon
+        SP[i, core.SP_SIGMA] = s.sigma
+        SP[i, core.SP_DEADLOCK] = 1.0 if s.deadlock else 0.0
+        SP[i, core.SP_DELAY] = s.first_sample
+        SP[i, core.SP_HELD] = 1.0 if s.beyond_R == "held" else 0.0
+        SP[i, core.SP_R_BAR] = s.r_bar
+        LP[i, sampling.LP_T0] = s.T0
+        LP[i, sampling.LP_RHO] = s.rho
+        LP[i, sampling.LP_ETA_SUM] = s.eta_x + s.eta_y
+        LP[i, sampling.LP_R_BAR] = s.r_bar
+        LP[i, sampling.LP_R] = s.R
+        LP[i, sampling.LP_PERIOD] = s.period or 0.0
+        LP[i, sampling.LP_DT] = dt
+        law_slot[i] = law_names.index(s.sampling)
+        others = [b.strategy.eta_y for b in agents if b.runs_strategy and b is not a]
+        speed_limit[i] = min([s.eta_x] + others)
+    del eta_y_assumed
+
+    trj_rows = [a.desired.row(n) for a in agents]
+    TRJ = np.zeros((N, max(len(r) for r in trj_rows)))
+    for i, r in enumerate(trj_rows):
+        TRJ[i, : len(r)] = r
+    X0 = np.array([a.position for a in agents], dtype=float)
+    V0 = np.array([a.velocity for a in agents], dtype=float)
+
+    guarantees = pair_guarantees(agents, duration)
+    pair_r = np.array([g.r for g in guarantees])
+    pair_rbar = np.array([g.r_bar for g in guarantees])
+
+    M = n_steps // record_every + 1 + (1 if n_steps % record_every else 0)
+    rec_t = np.zeros(M)
+    rec_x = np.zeros((M, N, n))
+    rec_v = np.zeros((M, N, n))
+    rec_u = np.zeros((M, N, n))
+    rec_s = np.zeros((M, N, 3))
+    (status, status_t, status_agent, n_rec, obs, scans, gev, rev, cev, pmin, stats, XF, VF) = (
+        core.simulate(
+            behs,
+            laws,
+            kind,
+            beh_slot,
+            BP,
+            SP,
+            LP,
+            law_slot,
+            TRJ,
+            X0,
+            V0,
+            pair_r,
+            pair_rbar,
+            speed_limit,
+            float(dt),
+            int(n_steps),
+            int(record_every),
+            rec_t,
+            rec_x,
+            rec_v,
+            rec_u,
+            rec_s,
+        )
+    )
+    if status == core.STATUS_NONFINITE:
+        raise SimulationError(
+            f"the state of agent {names[status_agent]!r} stopped being finite at "
+            f"t = {status_t:.6g} s"
+        )
+    broken = _broken(agents, stats, speed_limit, core)
+    pairs = []
+    for p, g in enumerate(guarantees):
+        A, B = names[g.a], names[g.b]
+        dmin, tmin = float(pmin[p, 0]), float(pmin[p, 1])
+        involved = [x for x in broken if x.agent in (A, B) or (x.kind == "speed")]
+        pairs.append(
+            PairResult(
+                a=A,
+                b=B,
+                min_distance=dmin,
+                min_distance_time=tmin,
+                r=g.r,
+                r_bar=g.r_bar,
+                theorem=g.theorem,
+                chapter_conditions_hold=g.chapter_conditions_hold,
+                guaranteed=g.sufficient and not involved,
+                entered_omega=g.r > 0 and dmin < g.r,
+                conditions=g.chapter + g.extra,
+                notes=list(g.notes),
+            )
+        )
+    return Result(
+        names=names,
+        dim=n,
+        dt=float(dt),
+        duration=float(duration),
+        times=rec_t[:n_rec],
+        positions=rec_x[:n_rec],
+        velocities=rec_v[:n_rec],
+        controls=rec_u[:n_rec],
+        ua_norm=rec_s[:n_rec, :, 0],
+        gamma=rec_s[:n_rec, :, 1],
+        tracking_error=rec_s[:n_rec, :, 2],
+        observations=obs,
+        far_ticks=scans,
+        gamma_switches=gev,
+        region_events=rev,
+        coincidences=cev,
+        pairs=pairs,
+        agent_stats=stats,
+        final_positions=XF,
+        final_velocities=VF,
+        broken=broken,
+        strategy_agents=tuple(i for i, a in enumerate(agents) if a.runs_strategy),
+        sampling=tuple(sorted({a.strategy.sampling for a in agents if a.runs_strategy})),
+    )
+
+
+def _broken(agents, stats, speed_limit, core) -> list[Broken]:
+    out = []
+    for i, a in enumerate(agents):
+        st = stats[i]
+        if st[core.AS_T_SPEED_EXCEED] >= 0:
+            if a.runs_strategy and speed_limit[i] >= a.strategy.eta_x:
+                kind, what = "lemma_4_1", f"eta_x = {a.strategy.eta_x:g}"
+            else:
+                kind, what = "speed", f"the eta_y = {speed_limit[i]:g} m/s assumed for it"
+            out.append(
+                Broken(
+                    kind,
+                    a.name,
+                    float(st[core.AS_T_SPEED_EXCEED]),
+                    float(st[core.AS_MAX_SPEED_EXCESS]),
+                    f"{a.name!r} moved faster than {what}: up to {st[core.AS_MAX_SPEED]:.6g} m/s "
+                    f"(first at t = {st[core.AS_T_SPEED_EXCEED]:.4f} s)",
+                )
+            )
+        if a.runs_strategy and st[core.AS_T_45_EXCEED] >= 0:
+            lim = a.strategy.mu - a.strategy.mu_g
+            out.append(
+                Broken(
+                    "tracking",
+                    a.name,
+                    float(st[core.AS_T_45_EXCEED]),
+                    float(st[core.AS_MAX_45] - lim),
+                    f"{a.name!r}: (4.5) broken, ||xdd_d + kappa xd_d|| up to {st[core.AS_MAX_45]:.6g} "
+                    f"> mu - mu_g = {lim:g} (first at t = {st[core.AS_T_45_EXCEED]:.4f} s)",
+                )
+            )
+    return out
+
+
+__all__ = ["Broken", "PairResult", "Result", "simulate", "ParamError", "PairGuarantee"]

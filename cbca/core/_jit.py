@@ -1,0 +1,64 @@
+"""Every jit option of the core in one place (the numba-stats habit).
+
+No kernel hard-codes flags: they all take ``jit`` or ``jit_sig`` from here. ``cache=True``
+writes compiled code next to the sources (or under ``NUMBA_CACHE_DIR``); ``fastmath`` stays
+off so that runs are bit-for-bit reproducible; ``error_model="numpy"`` lets a division by
+zero give inf/nan (which the core detects and reports) instead of raising inside a kernel.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numba
+from numba import types
+from numba.core.errors import NumbaExperimentalFeatureWarning
+
+# First-class function types are how behaviour kernels and sampling laws reach the core
+# without recompiling it (../shared/TOOLING.md): the feature is stable in practice, so its
+# "experimental" warning is silenced here, once.
+warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning)
+
+OPTIONS = {"cache": True, "fastmath": False, "error_model": "numpy", "nogil": True}
+
+
+def jit(fn=None, **overrides):
+    """``numba.njit`` with the core's options (lazy compilation)."""
+    opts = {**OPTIONS, **overrides}
+    if fn is None:
+        return lambda f: numba.njit(**opts)(f)
+    return numba.njit(**opts)(fn)
+
+
+def jit_sig(signature, **overrides):
+    """``numba.njit`` with an explicit signature: compiled (or loaded) eagerly."""
+    opts = {**OPTIONS, **overrides}
+    return numba.njit(signature, **opts)
+
+
+f8 = types.float64
+i8 = types.int64
+b1 = types.boolean
+f8_1d = types.float64[::1]
+f8_2d = types.float64[:, ::1]
+f8_3d = types.float64[:, :, ::1]
+i8_1d = types.int64[::1]
+
+#: Behaviour kernel: ``kernel(t, i, X, V, desired, params, out)``.
+#: ``X``, ``V`` (N, n) are every agent's positions and velocities at the stage state,
+#: ``desired`` (3n,) is agent i's desired position, velocity and acceleration at t,
+#: ``params`` is agent i's packed float64 parameter row, and the kernel writes agent i's
+#: state derivative into ``out`` (2n,): velocity then acceleration.
+BEHAVIOUR_SIG = types.void(f8, i8, f8_2d, f8_2d, f8_1d, f8_1d, f8_1d)
+BEHAVIOUR_T = types.FunctionType(BEHAVIOUR_SIG)
+
+#: Sampling law: ``law(d, observed, params) -> T_k``; ``d`` is min(||x - y||, R) at the
+#: sample (R when the other agent was not observed), ``params`` the observer's law row.
+#: A returned T_k <= 0 means "sample at every integration step" (continuous observation).
+LAW_SIG = f8(f8, b1, f8_1d)
+LAW_T = types.FunctionType(LAW_SIG)
+
+#: How many distinct behaviour kernels and sampling laws one run can use (slots of a tuple
+#: of first-class functions; unused slots hold a no-op).
+N_BEHAVIOUR_SLOTS = 8
+N_LAW_SLOTS = 4

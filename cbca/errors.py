@@ -1,0 +1,21 @@
+"""Exceptions and warnings shared by every layer (imports nothing from cbca)."""
+
+
+class CbcaError(Exception):
+    """Base class of the errors cbca raises on purpose (bad input, failed runs)."""
+
+
+class ScenarioError(CbcaError):
+    """A scenario file or value is invalid; the message names the file and the key path."""
+
+
+class SimulationError(CbcaError):
+    """A simulation could not go on (for instance a non-finite state); says what and when."""
+
+
+class BehaviourLoadError(CbcaError):
+    """A behaviour plugin could not be loaded; says which package and why."""
+
+
+class CbcaWarning(UserWarning):
+    """A condition of the guarantee does not hold; the run goes on, marked not guaranteed."""
