@@ -31,8 +31,8 @@ class Param:
     """One parameter of a behaviour (also used to document scenario keys).
 
     kind: "float", "int", "str", "choice", "agent" (another agent's name), "waypoints"
-    (a list of [t, x, y(, z)] rows). ``default=None`` with ``required=True`` means it must
-    be given.
+    (a list of [t, x, y(, z)] rows), "vector" (a list of 2 or 3 finite numbers).
+    ``default=None`` with ``required=True`` means it must be given.
     """
 
     name: str
@@ -93,6 +93,16 @@ class Param:
                 if not ts[j] > ts[j - 1]:
                     raise ParamError(f"{self.name}[{j}]", "times must increase strictly")
             return rows
+        if k == "vector":
+            if (
+                not isinstance(value, list | tuple)
+                or len(value) not in (2, 3)
+                or any(isinstance(v, bool) or not isinstance(v, int | float) for v in value)
+            ):
+                raise ParamError(self.name, f"must be a list of 2 or 3 numbers, got {_show(value)}")
+            if not all(math.isfinite(v) for v in value):
+                raise ParamError(self.name, f"must be finite, got {list(value)}")
+            return [float(v) for v in value]
         raise AssertionError(f"unknown parameter kind {k}")
 
 

@@ -492,6 +492,8 @@ def simulate(
                         obs = _push(obs, n_obs, row9)
                         n_obs += 1
                 far_next[i] = t_step_end if T_far[i] <= 0.0 else tc + T_far[i]
+                if ntrk[i] == N - 1:
+                    far_next[i] = np.inf  # all tracked: no far tick until one is dropped
                 row3[0] = tc
                 row3[1] = i
                 row3[2] = T_far[i] if T_far[i] > 0.0 else dt

@@ -205,6 +205,13 @@ def optimum(
     grid cells around it, with the left end r_min compared exactly. In the chapter's two
     examples g increases from r_min, so the optimum is r = r_min exactly.
 
+    The chapter reports its optima rounded up (NOTES): 4.6.1 gives (r, theta) =
+    (3.75, 0.0962147...) here against the chapter's (3.75 m, 0.1 rad), and 4.6.2 gives
+    (3.6842105..., 0.1177202...) against (3.7 m, 0.12 rad). Both fit one rule, r rounded up to a
+    multiple of 0.05 m and theta to a multiple of 0.01 rad (:meth:`Optimum.rounded`). Rounding r
+    to 0.01 m instead would give 3.69 m in 4.6.2. The rounded pairs satisfy every condition, with
+    r_bar = 4.125 m and 4.144 m against the optimal 4.1108 m and 4.1179 m.
+
     Parameters
     ----------
     mu : float
@@ -256,6 +263,11 @@ def optimum(
     if cooperative:
         limit = min(limit, R * (1.0 - rho * eta_x / s))  # (4.17) for y (NOTES)
 
+    if cooperative:
+        bound_text = "R(1 - rho max(eta_x, eta_y)/(eta_x+eta_y))"
+    else:
+        bound_text = "R(1 - rho eta_y/(eta_x+eta_y))"
+
     def infeasible(reason: str) -> Optimum:
         return Optimum(False, None, None, None, r_min, limit, reason)
 
@@ -265,7 +277,7 @@ def optimum(
     if r_min >= r_hi:
         return infeasible(
             f"r >= T0(eta_x+eta_y)/rho = {r_min:.6g} m leaves no room below "
-            f"min(R, R(1 - rho eta/(eta_x+eta_y))) = {r_hi:.6g} m"
+            f"min(R, {bound_text}) = {r_hi:.6g} m"
         )
 
     def g(r: float) -> float:
@@ -297,7 +309,7 @@ def optimum(
     if not g_best < limit:
         return infeasible(
             f"(4.17) fails: the smallest r_bar allowed by f is {g_best:.6g} m, "
-            f"not below R(1 - rho eta/(eta_x+eta_y)) = {limit:.6g} m"
+            f"not below {bound_text} = {limit:.6g} m"
         )
     theta_best = min_theta(
         r_best, mu=mu, eta_x=eta_x, eta_y=eta_y, rho=rho, cooperative=cooperative, mu_y=mu_y

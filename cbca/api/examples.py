@@ -1,0 +1,83 @@
+"""The chapter's two examples (Section 4.6) as ready-made agent lists.
+
+4.6.1 (noncooperative): A = 20 m, w = 0.1 1/s, kappa_g = 25, mu_g = 60 N, eta_y = 2 m/s,
+R = 10 m, T0 = 0.5 s, mu = 200 N, kappa = 50 (so eta_x = 4 m/s), rho = 0.8, r = 3.75 m,
+theta = 0.1 rad; x(0) = (10, 0), y(0) = (-10, 0) from rest; 150 s. The obstacle's dynamics
+are not given in the chapter: it follows y_d with the speed-saturated kinematic tracker
+``ydot = sat_2(ydot_d + (y_d - y))`` (NOTES.md: a double-integrator tracker would
+overshoot eta_y).
+
+4.6.2 (cooperative): mu = mu_y = 100 N, R = 10 m, kappa = 25 (eta_x = 4), kappa_y = 100/3
+(eta_y = 3; the chapter rounds it to 33.3), kappa_g = 12.5, kappa_gy = 50/3 (16.7 in the
+chapter: kappa_g eta_x/eta_y keeps the same ratio), mu_g = mu, rho = 0.95, T0 = 0.5 s,
+r = 3.7 m, theta = 0.12 rad, (4.24) with epsilon = 0.8 and sigma = 10 N; x from
+(-20, -20) to x_d = (20, 20), y from (20, 20) to y_d = (-20, -20) (NOTES.md's reading of the
+printed "x_d = y_d = [20, 20]"); x samples at 0, y's first sample at T0/2; 100 s.
+"""
+
+from __future__ import annotations
+
+import math
+
+from cbca.api.model import Agent, Strategy
+from cbca.api.trajectories import Circle, SetPoint
+from cbca.behaviours.builtin import Cooperative, Trajectory
+
+DURATION_461 = 150.0
+DURATION_462 = 100.0
+
+
+def strategy_461(**changes) -> Strategy:
+    """The vehicle's design of 4.6.1 (changes override fields, e.g. sampling="chapter")."""
+    s = Strategy(
+        mu=200.0,
+        eta_x=4.0,
+        R=10.0,
+        T0=0.5,
+        rho=0.8,
+        eta_y=2.0,
+        r=3.75,
+        theta=0.1,
+        kappa_g=25.0,
+        mu_g=60.0,
+    )
+    return s.with_(**changes)
+
+
+def example_461(sampling: str = "chapter", **changes) -> list[Agent]:
+    """4.6.1: the vehicle x and the obstacle y on opposite circles."""
+    x = Agent(
+        "x",
+        (10.0, 0.0),
+        desired=Circle((0.0, 0.0), 20.0, 0.1),
+        strategy=strategy_461(sampling=sampling, **changes),
+    )
+    y = Agent(
+        "y",
+        (-10.0, 0.0),
+        desired=Circle((0.0, 0.0), 20.0, -0.1, phase=math.pi),
+        behaviour=Trajectory(speed=2.0, gain=1.0),
+    )
+    return [x, y]
+
+
+def strategies_462(**changes) -> tuple[Strategy, Strategy]:
+    common = dict(
+        R=10.0, T0=0.5, rho=0.95, r=3.7, theta=0.12, deadlock=True, epsilon=0.8, sigma=10.0
+    )
+    common.update(changes)
+    sx = Strategy(mu=100.0, eta_x=4.0, eta_y=3.0, kappa_g=12.5, mu_g=100.0, **common)
+    sy = Strategy(
+        mu=100.0, eta_x=3.0, eta_y=4.0, kappa_g=50.0 / 3.0, mu_g=100.0, first_sample=0.25, **common
+    )
+    return sx, sy
+
+
+def example_462(sampling: str = "chapter", **changes) -> list[Agent]:
+    """4.6.2: two cooperative vehicles swapping places (a deadlock without (4.24))."""
+    sx, sy = strategies_462(sampling=sampling, **changes)
+    x = Agent("x", (-20.0, -20.0), desired=SetPoint((20.0, 20.0)), strategy=sx)
+    y = Agent(
+        "y", (20.0, 20.0), desired=SetPoint((-20.0, -20.0)), strategy=sy, behaviour=Cooperative()
+    )
+    return [x, y]
