@@ -10,6 +10,9 @@ was violated); 2 invalid input (file, key and reason are printed); 3 a bug in cb
 
 from __future__ import annotations
 
+import json
+import sys
+from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -205,5 +208,232 @@ def design(
         typer.echo(report.format_text())
 
 
+# -- cbca run / validate ------------------------------------------------------------------
+
+FilesArg = Annotated[
+    list[Path],
+    typer.Argument(
+        help="Scenario files (TOML); shell globs such as scenarios/*.toml work.", show_default=False
+    ),
+]
+
+
+def _err(msg: str) -> None:
+    typer.echo(msg, err=True)
+
+
+def _missing_files(files: list[Path]) -> list[str]:
+    return [f"{f}: no such file" for f in files if not f.is_file()]
+
+
+def _progress_printer(enabled: bool):
+    if not enabled:
+        return None
+
+    def show(k: int, n: int, outcome) -> None:
+        name = outcome.name or Path(outcome.file).stem
+        sys.stderr.write(f"\r[{k}/{n}] {name[:60]:<60}")
+        if k == n:
+            sys.stderr.write("\r" + " " * 70 + "\r")
+        sys.stderr.flush()
+
+    return show
+
+
+@app.command()
+def run(
+    files: FilesArg,
+    report: Annotated[
+        Path | None, typer.Option("--report", help="Write a JSON report here.", metavar="FILE.json")
+    ] = None,
+    junit: Annotated[
+        Path | None,
+        typer.Option(
+            "--junit", help="Write JUnit XML here (one test case per scenario).", metavar="FILE.xml"
+        ),
+    ] = None,
+    out: Annotated[
+        Path, typer.Option("--out", help="Folder of the recordings.", metavar="DIR")
+    ] = Path("recordings"),
+    no_record: Annotated[
+        bool, typer.Option("--no-record", help="Do not write recordings.")
+    ] = False,
+    record_rate: Annotated[
+        float | None,
+        typer.Option(
+            "--record-rate",
+            help="Recorded samples per simulated second (default: the "
+            "scenario's record_rate, 100 Hz).",
+            metavar="HZ",
+            min=1e-6,
+        ),
+    ] = None,
+    spawn: Annotated[
+        bool, typer.Option("--spawn", help="Start a Rerun viewer and stream to it.")
+    ] = False,
+    connect: Annotated[
+        str | None,
+        typer.Option(
+            "--connect", help="Stream to a running Rerun viewer at this URL.", metavar="URL"
+        ),
+    ] = None,
+    jobs: Annotated[
+        int,
+        typer.Option(
+            "--jobs",
+            "-j",
+            help="Scenarios run in parallel processes (results identical to --jobs 1).",
+            min=1,
+        ),
+    ] = 1,
+    debug: Annotated[
+        bool, typer.Option("--debug", help="Show tracebacks of internal errors.")
+    ] = False,
+) -> None:
+    """Validate and run scenarios, print a summary, gate on the minimum-distance checks.
+
+    Exit code: 0 every scenario met its expectation; 1 some did not (or crashed); 2 some
+    file was invalid (the valid ones still ran); 3 an internal error of cbca.
+    """
+    from cbca import run as runner
+
+    missing = _missing_files(files)
+    for m in missing:
+        _err(m)
+    paths = [str(f) for f in files if f.is_file()]
+    opts = runner.RunOptions(
+        record=not no_record,
+        out_dir=str(out),
+        record_rate=record_rate,
+        spawn=spawn,
+        connect=connect,
+        debug=debug,
+    )
+    outcomes = runner.run_files(
+        paths, opts, jobs=jobs, progress=_progress_printer(sys.stderr.isatty() and len(paths) > 1)
+    )
+    for o in outcomes:
+        if o.status == "invalid":
+            _err(o.message)
+        elif o.status == "crashed":
+            _err(f"error: {o.message}")
+        elif o.status == "bug":
+            _err(
+                f"cbca: internal error: {o.message} (this is a bug in cbca; --debug shows "
+                "the traceback)"
+            )
+            if debug and o.traceback:
+                _err(o.traceback)
+        for w in o.warnings:
+            _err(f"warning: {o.file}: {w} -> not guaranteed")
+    if outcomes:
+        typer.echo(runner.format_table(runner.summary_rows(outcomes)))
+    for o in outcomes:
+        if o.recording:
+            typer.echo(f"recording: {o.recording}")
+    code = runner.exit_code(outcomes)
+    if missing:
+        code = runner.EXIT_INVALID
+    if report is not None:
+        runner.write_atomic(report, json.dumps(runner.report_json(outcomes), indent=2) + "\n")
+    if junit is not None:
+        runner.write_atomic(junit, runner.junit_xml(outcomes))
+    raise typer.Exit(code)
+
+
+@app.command()
+def validate(files: FilesArg) -> None:
+    """Check scenario files without running them (exit 2 if any is invalid)."""
+    from cbca.errors import ScenarioError
+    from cbca.scenario import load
+
+    code = 0
+    for m in _missing_files(files):
+        _err(m)
+        code = 2
+    for f in files:
+        if not f.is_file():
+            continue
+        try:
+            scn = load(f)
+        except ScenarioError as e:
+            _err(str(e))
+            code = 2
+            continue
+        for w in scn.warnings:
+            _err(f"warning: {f}: {w} -> not guaranteed")
+        typer.echo(f"{f}: ok ({scn.name}, {len(scn.agents)} agents, {scn.duration:g} s)")
+    raise typer.Exit(code)
+
+
+@app.command()
+def behaviours() -> None:
+    """List the installed behaviours, the package each comes from, and their parameters."""
+    from cbca.behaviours.registry import default_registry, format_listing
+
+    reg = default_registry()
+    typer.echo(format_listing(reg))
+
+
+@app.command()
+def new(
+    name: Annotated[
+        str,
+        typer.Argument(help="Scenario name; writes NAME.toml (or the path given with --output)."),
+    ],
+    output: Annotated[
+        Path | None, typer.Option("--output", "-o", help="Where to write.", metavar="FILE.toml")
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing file.")] = False,
+) -> None:
+    """Write a commented starting scenario that runs as it is."""
+    from cbca.run import write_atomic
+    from cbca.scenario import template
+
+    path = output or Path(name if name.endswith(".toml") else f"{name}.toml")
+    if path.exists() and not force:
+        _err(f"{path}: exists already (use --force to overwrite)")
+        raise typer.Exit(2)
+    write_atomic(path, template(Path(name).stem))
+    typer.echo(f"wrote {path}; run it with: cbca run {path}")
+
+
+@app.command()
+def schema(
+    output: Annotated[
+        Path | None,
+        typer.Option(
+            "--output", "-o", help="Write the page here instead of printing it.", metavar="FILE.md"
+        ),
+    ] = None,
+) -> None:
+    """Print the scenario file format (every key: meaning, unit, default, chapter symbol)."""
+    from cbca.scenario import schema_markdown
+
+    text = schema_markdown()
+    if output is None:
+        typer.echo(text, nl=False)
+    else:
+        from cbca.run import write_atomic
+
+        write_atomic(output, text)
+        typer.echo(f"wrote {output}")
+
+
 def main() -> None:
-    app()
+    """Console entry point: a bug in cbca exits 3 with one line (traceback with --debug)."""
+    try:
+        app()
+    except KeyboardInterrupt:
+        _err("cbca: interrupted")
+        sys.exit(130)
+    except Exception as e:  # noqa: BLE001 - anything typer did not handle is a bug of cbca
+        if "--debug" in sys.argv:
+            import traceback
+
+            traceback.print_exc()
+        _err(
+            f"cbca: internal error: {type(e).__name__}: {e} (this is a bug in cbca; run with "
+            "--debug for the traceback)"
+        )
+        sys.exit(3)

@@ -227,9 +227,7 @@ def naive_law(strategy, d, dt):
     if s.sampling == "chapter":
         return naive_chapter_T(d, s.R, s.T0, s.rho, s.eta_x, s.eta_y)
     if s.sampling == "corrected":
-        return naive_corrected_T(
-            d, s.R, s.T0, s.rho, s.eta_x, s.eta_y, naive_r_bar(s.r, s.theta)
-        )
+        return naive_corrected_T(d, s.R, s.T0, s.rho, s.eta_x, s.eta_y, naive_r_bar(s.r, s.theta))
     if s.sampling == "fixed":
         return naive_fixed_T(s.period)
     if s.sampling == "continuous":
@@ -265,6 +263,44 @@ def naive_closest_approach(p0, q0, p1, q1, H, m=200001):
 # ----------------------------------------------------------------------------------------
 
 
+def naive_trajectory_kinematic(y, yd, vd, gain, speed):
+    """Velocity command ydot = sat_speed(ydot_d + gain (y_d - y)) (4.6.1's obstacle)."""
+    cmd = np.asarray(vd, dtype=float) + gain * (np.asarray(yd, dtype=float) - y)
+    sp = float(np.linalg.norm(cmd))
+    if sp > speed:
+        cmd = cmd * (speed / sp)
+    return cmd
+
+
+def naive_trajectory_double_integrator(y, v, yd, vd, ad, kappa, kappa_g, mu_g):
+    """Acceleration of (4.3)-(4.4) with ua = 0: ydd_d + kappa yd_d - g(y - y_d) - kappa ydot."""
+    return ad + kappa * vd - naive_g(y - yd, kappa_g, mu_g) - kappa * v
+
+
+def naive_pursuit(y, target, speed):
+    """Velocity of a pursuer heading straight at ``target`` at ``speed`` (0 at the target)."""
+    dv = np.asarray(target, dtype=float) - y
+    d = float(np.linalg.norm(dv))
+    return np.zeros_like(dv) if d == 0.0 else speed * dv / d
+
+
+def naive_pursuit_accel(y, v, target, speed, max_accel, gain):
+    """Acceleration of the bounded-acceleration pursuer: sat_max_accel(gain (v* - ydot))."""
+    acc = gain * (naive_pursuit(y, target, speed) - v)
+    na = float(np.linalg.norm(acc))
+    if na > max_accel:
+        acc = acc * (max_accel / na)
+    return acc
+
+
+def naive_scripted(t, waypoints, n):
+    """Velocity of piecewise-linear motion through rows [t_j, p_j]: 0 outside [t_0, t_last)."""
+    for a, b in zip(waypoints[:-1], waypoints[1:], strict=True):
+        if a[0] <= t < b[0]:
+            return (np.asarray(b[1 : 1 + n]) - np.asarray(a[1 : 1 + n])) / (b[0] - a[0])
+    return np.zeros(n)
+
+
 def _behaviour_deriv(agent, i, names, t, X, V, desired):
     """(xdot, xddot) of a behaviour agent: the built-in behaviours of cbca.behaviours."""
     b = agent.behaviour
@@ -274,27 +310,19 @@ def _behaviour_deriv(agent, i, names, t, X, V, desired):
     if name == "trajectory":
         xd, vd, ad = desired(t)
         if v["dynamics"] == "kinematic":
-            # ydot = sat_speed(ydot_d + gain (y_d - y))
-            cmd = vd + v["gain"] * (xd - X[i])
-            sp = float(np.linalg.norm(cmd))
-            if sp > v["speed"]:
-                cmd = cmd * (v["speed"] / sp)
-            return cmd, np.zeros(n)
-        # (4.3)-(4.4) with ua = 0
-        acc = ad + v["kappa"] * vd - naive_g(X[i] - xd, v["kappa_g"], v["mu_g"]) - v["kappa"] * V[i]
+            return naive_trajectory_kinematic(X[i], xd, vd, v["gain"], v["speed"]), np.zeros(n)
+        acc = naive_trajectory_double_integrator(
+            X[i], V[i], xd, vd, ad, v["kappa"], v["kappa_g"], v["mu_g"]
+        )
         return V[i].copy(), acc
     if name == "pursuing":
         j = names.index(v["target"])
-        dv = X[j] - X[i]
-        d = float(np.linalg.norm(dv))
-        want = np.zeros(n) if d == 0.0 else v["speed"] * dv / d
         if v["max_accel"] is None:
-            return want, np.zeros(n)
-        acc = v["gain"] * (want - V[i])
-        na = float(np.linalg.norm(acc))
-        if na > v["max_accel"]:
-            acc = acc * (v["max_accel"] / na)
+            return naive_pursuit(X[i], X[j], v["speed"]), np.zeros(n)
+        acc = naive_pursuit_accel(X[i], V[i], X[j], v["speed"], v["max_accel"], v["gain"])
         return V[i].copy(), acc
+    if name == "scripted":
+        return naive_scripted(t, v["waypoints"], n), np.zeros(n)
     raise NotImplementedError(f"naive_simulate has no reference for behaviour {name!r}")
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from cbca.behaviours import kernels
 from cbca.behaviours.base import Behaviour, Param, ParamError
 
 
@@ -13,7 +12,7 @@ class Vehicle(Behaviour):
     """The vehicle's own controller: the chapter's strategy (4.3)-(4.9), run in the core."""
 
     name = "vehicle"
-    summary = "the chapter's avoidance strategy (4.3)-(4.9)/(4.24); needs [agents.design]"
+    summary = "the chapter's avoidance strategy (4.3)-(4.9)/(4.24); needs [agents.strategy]"
     strategy = True
 
 
@@ -21,7 +20,7 @@ class Cooperative(Behaviour):
     """Another vehicle running the same strategy (Theorem 4.3's cooperative agent)."""
 
     name = "cooperative"
-    summary = "runs the same avoidance strategy as the vehicle (Theorem 4.3); needs [agents.design]"
+    summary = "runs the same avoidance strategy as the vehicle (Theorem 4.3); needs [agents.strategy]"
     strategy = True
 
 
@@ -105,6 +104,8 @@ class Trajectory(Behaviour):
         return self.values["dynamics"] == "kinematic"
 
     def kernel(self):
+        from cbca.behaviours import kernels
+
         if self.kinematic:
             return kernels.trajectory_kinematic
         return kernels.trajectory_double_integrator
@@ -152,6 +153,8 @@ class Pursuing(Behaviour):
         return self.values["max_accel"] is None
 
     def kernel(self):
+        from cbca.behaviours import kernels
+
         return kernels.pursuing_kinematic if self.kinematic else kernels.pursuing_accel
 
     def pack(self, ctx):
@@ -186,6 +189,8 @@ class Scripted(Behaviour):
         return True
 
     def kernel(self):
+        from cbca.behaviours import kernels
+
         return kernels.scripted
 
     def pack(self, ctx):

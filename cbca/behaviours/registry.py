@@ -35,10 +35,12 @@ Tests use :func:`isolated_registry`, which never discovers anything (npe2's habi
 from __future__ import annotations
 
 import difflib
+import importlib
 import importlib.metadata as metadata
 import os
 import re
 import threading
+import traceback
 from dataclasses import dataclass
 from functools import cache
 from typing import Any
@@ -55,6 +57,7 @@ NO_PLUGINS_ENV = "CBCA_NO_PLUGINS"
 #: Package name recorded for behaviours registered explicitly without a package.
 LOCAL = "<local>"
 
+_IMPORTLIB_DIR = os.path.dirname(importlib.__file__) + os.sep
 _NAME_RE = re.compile(r"[A-Za-z][A-Za-z0-9_\-]*\Z")
 # The kinds Param.check understands (cbca.behaviours.base).
 _PARAM_KINDS = ("float", "int", "str", "choice", "agent", "waypoints", "vector")
@@ -156,6 +159,19 @@ def _plugins_disabled() -> bool:
 def _cause(exc: BaseException) -> str:
     text = str(exc)
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _where(exc: BaseException) -> str:
+    # the innermost frame outside the import machinery: where in the plugin it failed
+    frames = [
+        f
+        for f in traceback.extract_tb(exc.__traceback__)
+        if not f.filename.startswith(("<", _IMPORTLIB_DIR)) and f.filename != __file__
+    ]
+    if not frames:
+        return ""
+    f = frames[-1]
+    return f" (at {os.path.basename(f.filename)}:{f.lineno})"
 
 
 def _describe_object(obj: Any) -> str:
@@ -277,7 +293,7 @@ def _load(item: _Found) -> None:
     try:
         obj = item.entry_point.load()
     except (Exception, SystemExit) as exc:  # a plugin's import may fail in any way
-        info.error = f"importing {info.value!r} raised {_cause(exc)}"
+        info.error = f"importing {info.value!r} raised {_cause(exc)}{_where(exc)}"
         return
     try:
         problem = _check_class(obj, info.name, info.value)
@@ -372,6 +388,8 @@ class Registry:
         """
         value = f"{cls.__module__}:{cls.__qualname__}" if isinstance(cls, type) else repr(cls)
         name = getattr(cls, "name", "")
+        if not (isinstance(cls, type) and issubclass(cls, Behaviour)) or cls is Behaviour:
+            raise BehaviourLoadError(f"cannot register {_check_class(cls, name, value)}")
         if not isinstance(name, str) or not _NAME_RE.match(name):
             raise BehaviourLoadError(
                 f"cannot register {value!r}: a behaviour name must match "

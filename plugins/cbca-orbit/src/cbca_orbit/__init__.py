@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from cbca.behaviours.base import Behaviour, Param, ParamError
 
 __version__ = "0.1.0"

@@ -16,7 +16,8 @@ from __future__ import annotations
 import math
 
 import numba
-from cbca.core._jit import BEHAVIOUR_SIG
+
+from cbca.core import BEHAVIOUR_SIG
 
 # Packed layout of orbit's parameter row.
 ORBIT_CENTER = 0  # 3 entries, z = 0 in 2D (m)

@@ -1,0 +1,874 @@
+"""Scenario files: schema, loading with errors and warnings, writing, template and docs."""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import re
+import stat
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cbca.api import Circle, SetPoint, Strategy
+from cbca.behaviours.builtin import BUILTINS, Pursuing, Vehicle
+from cbca.behaviours.registry import isolated_registry
+from cbca.design import optimum
+from cbca.scenario import (
+    Scenario,
+    ScenarioError,
+    dump,
+    dumps,
+    get_key,
+    load,
+    loads,
+    schema_markdown,
+    set_key,
+    template,
+)
+from cbca.scenario.schema import TABLES
+from cbca.scenario.write import KeyPathError, delete_key, parse_key
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = sorted((ROOT / "scenarios").glob("*.toml"))
+FILE = "scenarios/x.toml"
+
+
+def _registry():
+    reg = isolated_registry()
+    for cls in BUILTINS:
+        reg.register(cls, package="cbca")
+    return reg
+
+
+REG = _registry()
+
+
+def base() -> dict:
+    """The template as parsed TOML: a valid scenario to break."""
+    return tomllib.loads(template("t"))
+
+
+def given_design(raw: dict, r: float = 3.75, theta: float = 0.1) -> dict:
+    s = raw["agents"][0]["strategy"]
+    s["design"] = "given"
+    s["r"] = r
+    s["theta"] = theta
+    return raw
+
+
+def errors_of(raw: dict | str) -> list[tuple[str, str]]:
+    text = raw if isinstance(raw, str) else dumps(raw)
+    with pytest.raises(ScenarioError) as info:
+        loads(text, file=FILE, registry=REG)
+    err = info.value
+    # the message lists every error, one per line, each naming the file and the key path
+    assert str(err).split("\n") == [f"{FILE}: {p}: {m}" for p, m in err.errors]
+    return err.errors
+
+
+def one_error(raw: dict) -> tuple[str, str]:
+    errs = errors_of(raw)
+    assert len(errs) == 1, errs
+    return errs[0]
+
+
+def ok(raw: dict) -> Scenario:
+    return loads(dumps(raw), file=FILE, registry=REG)
+
+
+# --- the template and the documentation ------------------------------------------------------
+
+
+def test_template_loads_without_warnings_and_runs():
+    from cbca.api import simulate
+
+    sc = loads(template("demo"), registry=REG)
+    assert sc.name == "demo" and sc.schema == 1 and sc.dim == 2
+    assert sc.warnings == []
+    assert [a.name for a in sc.agents] == ["x", "y"]
+    x, y = sc.agents
+    assert x.strategy.sampling == "corrected"
+    assert isinstance(x.desired, Circle) and isinstance(y.behaviour, Pursuing)
+    res = simulate(sc.agents, sc.duration, sc.dt, record_every=sc.record_every)
+    assert res.guaranteed and not res.entered_omega
+
+
+def test_template_has_a_comment_on_every_key():
+    lines = template("demo").splitlines()
+    for i, line in enumerate(lines):
+        if re.match(r"^[A-Za-z_0-9]+ = ", line):
+            assert lines[i - 1].startswith("# "), line
+    # units and symbols are in the comments
+    assert any("m/s^2; chapter: mu; > 0" in line for line in lines)
+    assert any("chapter: rho; in (0, 1)" in line for line in lines)
+
+
+def test_template_escapes_the_name():
+    sc = loads(template('a "quoted" \\ name'), registry=REG)
+    assert sc.name == 'a "quoted" \\ name'
+
+
+def test_docs_page_is_up_to_date():
+    page = (ROOT / "docs" / "scenario-format.md").read_text(encoding="utf-8")
+    assert page == schema_markdown(REG, builtin_only=True), (
+        "docs/scenario-format.md is stale: regenerate it with "
+        "cbca.scenario.schema_markdown(builtin_only=True)"
+    )
+
+
+def test_docs_cover_every_key_and_behaviour_parameter():
+    md = schema_markdown(REG)
+    for table in TABLES:
+        for k in table.all_keys():
+            path = f"{table.path}.{k.name}" if table.path else k.name
+            assert f"`{path}`" in md, path
+    for cls in BUILTINS:
+        assert f"### `{cls.name}`" in md
+        for p in cls.params:
+            assert f"`params.{p.name}`" in md
+
+
+# --- syntax errors ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ('schema = 1\nname = "a"\nx = = 1\n', f"{FILE}:3:5: TOML syntax error: Invalid value"),
+        (
+            "[a]\nb = 1\n[a]\n",
+            f"{FILE}:3:3: TOML syntax error: Cannot declare ('a',) twice",
+        ),
+        (
+            "name = [1,",
+            f"{FILE}:1:11: TOML syntax error: Invalid value (at end of document)",
+        ),
+        (b"name = '\xff'", f"{FILE}:1:9: TOML syntax error: not UTF-8 text (invalid start byte)"),
+    ],
+)
+def test_syntax_errors_name_line_and_column(text, message):
+    with pytest.raises(ScenarioError) as info:
+        loads(text, file=FILE, registry=REG)
+    assert str(info.value) == message
+    assert info.value.line == int(message.split(":")[1])
+
+
+def test_load_reads_a_file_and_reports_a_missing_one(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(template("file"), encoding="utf-8")
+    assert load(p, registry=REG).file == str(p)
+    with pytest.raises(ScenarioError, match=r"missing\.toml: cannot read: No such file"):
+        load(tmp_path / "missing.toml", registry=REG)
+
+
+# --- errors: keys and types ------------------------------------------------------------------
+
+
+def test_wrong_type_of_a_behaviour_parameter():
+    raw = base()
+    raw["agents"][1]["params"]["speed"] = "fast"
+    assert one_error(raw) == ("agents[1].params.speed", "must be a number, got str 'fast'")
+
+
+def test_rho_out_of_its_interval():
+    raw = base()
+    raw["agents"][0]["strategy"]["rho"] = 1.2
+    assert one_error(raw) == ("agents[0].strategy.rho", "must be in (0, 1), got 1.2")
+
+
+def test_unknown_key_lists_the_allowed_ones_and_suggests_the_closest():
+    raw = base()
+    raw["agents"][0]["strategy"]["t0"] = 0.5
+    raw["durration"] = 1.0
+    errs = dict(errors_of(raw))
+    assert errs["durration"] == (
+        "unknown key (allowed: schema, name, description, duration, dt, seed, dim, "
+        "record_rate, expect, deadlock, checks, agents); did you mean 'duration'?"
+    )
+    assert errs["agents[0].strategy.t0"].endswith("did you mean 'T0'?")
+
+
+def test_unknown_key_of_a_trajectory_type():
+    raw = base()
+    raw["agents"][0]["desired"]["size"] = 3.0
+    path, msg = one_error(raw)
+    assert path == "agents[0].desired.size"
+    assert msg.startswith("unknown key of type = 'circle' (allowed: type, center, radius, omega")
+
+
+def test_missing_required_key():
+    raw = base()
+    del raw["description"]
+    assert one_error(raw) == ("description", "missing (required: what the scenario shows)")
+
+
+def test_every_error_of_a_file_is_reported():
+    raw = base()
+    raw["dt"] = -0.001
+    raw["agents"][0]["strategy"]["rho"] = 1.2
+    raw["agents"][0]["strategy"]["T0"] = 0
+    raw["agents"][1]["params"]["speed"] = "fast"
+    raw["agents"][1]["position"] = [1.0, 2.0, 3.0]
+    assert errors_of(raw) == [
+        ("dt", "must be > 0, got -0.001"),
+        (
+            "agents[0].strategy.T0",
+            "must be > 0, got 0",
+        ),
+        ("agents[0].strategy.rho", "must be in (0, 1), got 1.2"),
+        (
+            "agents[1].position",
+            "must have 2 numbers (dim = 2), got 3; set dim = 3 for a 3D scenario",
+        ),
+        ("agents[1].params.speed", "must be a number, got str 'fast'"),
+    ]
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_non_finite_numbers_are_rejected(value):
+    raw = base()
+    raw["duration"] = value
+    raw["agents"][0]["position"] = [value, 0.0]
+    assert errors_of(raw) == [
+        ("duration", f"must be finite, got {value!r}"),
+        ("agents[0].position[0]", f"must be finite, got {value!r}"),
+    ]
+
+
+def test_schema_version():
+    raw = base()
+    raw["schema"] = 2
+    assert one_error(raw) == ("schema", "must be 1, got 2")
+
+
+# --- errors: meaningless runs ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("r", 0.0, "must be > 0, got 0.0"),
+        ("r", -1.0, "must be > 0, got -1.0"),
+        ("r", 10.0, "must be < R = 10.0, got 10.0"),
+        ("T0", 0.0, "must be > 0, got 0.0"),
+        ("rho", 0.0, "must be in (0, 1), got 0.0"),
+        ("theta", 0.0, "must be > 0, got 0.0"),
+        ("eta_y", -1.0, "must be >= 0, got -1.0"),
+        (
+            "sampling",
+            "corected",
+            "must be one of chapter, corrected, fixed, continuous; got 'corected'; "
+            "did you mean 'corrected'?",
+        ),
+    ],
+)
+def test_strategy_values_outside_their_domain(key, value, message):
+    raw = given_design(base())
+    raw["agents"][0]["strategy"][key] = value
+    assert one_error(raw) == (f"agents[0].strategy.{key}", message)
+
+
+def test_h_at_or_beyond_R():
+    raw = given_design(base(), r=7.0, theta=0.2)  # r_bar 8.4, h = 8.4 (1 + 0.8 * 2/6) > 10
+    assert one_error(raw) == (
+        "agents[0].strategy",
+        "h = r_bar (1 + rho eta_y/(eta_x+eta_y)) = 10.64 m must be < R = 10 m, else the "
+        "avoidance function (4.6) is undefined; lower r or theta, or raise R",
+    )
+
+
+def test_dt_above_T0_and_duration_not_a_whole_number_of_steps():
+    raw = base()
+    raw["dt"] = 0.7
+    raw["duration"] = 60.0
+    assert errors_of(raw) == [
+        ("dt", "must be <= T0 of every strategy agent, got 0.7 > agents[0].strategy.T0 = 0.5"),
+        ("duration", "must be a whole number of steps dt = 0.7, got 60.0 (85.7143 steps)"),
+    ]
+
+
+def test_unknown_behaviour_and_module_paths_are_refused():
+    raw = base()
+    raw["agents"][1]["behaviour"] = "pursuit"
+    raw["agents"][0]["behaviour"] = "cbca.behaviours.builtin:Vehicle"
+    names = ", ".join(sorted(c.name for c in BUILTINS))
+    assert errors_of(raw) == [
+        (
+            "agents[0].behaviour",
+            "must be the name of a registered behaviour, not a module or a path, got "
+            f"'cbca.behaviours.builtin:Vehicle' (registered: {names})",
+        ),
+        (
+            "agents[1].behaviour",
+            f"unknown behaviour 'pursuit' (installed: {names}); did you mean 'pursuing'?",
+        ),
+    ]
+
+
+def test_strategy_required_iff_the_behaviour_runs_it():
+    raw = base()
+    strategy = raw["agents"][0].pop("strategy")
+    raw["agents"][1]["strategy"] = strategy
+    assert errors_of(raw) == [
+        (
+            "agents[0].strategy",
+            "missing: behaviour 'vehicle' runs the strategy and needs an [agents.strategy] table",
+        ),
+        ("agents[1].strategy", "not allowed: behaviour 'pursuing' does not run the strategy"),
+    ]
+
+
+def test_agent_starting_inside_omega():
+    raw = base()
+    raw["agents"][1]["position"] = [18.0, 0.0]
+    assert one_error(raw) == (
+        "agents[1].position",
+        "starts 2 m from 'x', inside the Omega of 'x' (r = 3.75 m)",
+    )
+
+
+def test_position_of_the_wrong_length_and_3d():
+    raw = base()
+    raw["agents"][0]["velocity"] = [0.0]
+    assert one_error(raw) == ("agents[0].velocity", "must have 2 numbers (dim = 2), got 1")
+    raw = base()
+    raw["dim"] = 3
+    assert ("agents[0].position", "must have 3 numbers (dim = 3), got 2; set dim = 2 for a 2D scenario") in errors_of(raw)
+
+
+def test_duplicate_agent_names():
+    raw = base()
+    raw["agents"][1]["name"] = "x"
+    raw["agents"][1]["params"]["target"] = "x"
+    errs = errors_of(raw)
+    assert errs == [("agents[1].name", "duplicate agent name 'x' (also agents[0].name)")]
+
+
+def test_pursuing_a_target_that_does_not_exist():
+    raw = base()
+    raw["agents"][1]["params"]["target"] = "z"
+    assert one_error(raw) == ("agents[1].params.target", "no agent named 'z' (agents: x, y)")
+    raw["agents"][1]["params"]["target"] = "y"
+    assert one_error(raw) == ("agents[1].params.target", "an agent cannot target itself")
+
+
+def test_scripted_agent_faster_than_eta_y_is_refused():
+    raw = base()
+    raw["agents"][1] = {
+        "name": "y",
+        "position": [-20.0, 0.0],
+        "behaviour": "scripted",
+        "params": {"waypoints": [[0.0, -20.0, 0.0], [10.0, 10.0, 0.0]]},  # 3 m/s
+    }
+    assert one_error(raw) == (
+        "agents[1].params.waypoints",
+        "moves at up to 3 m/s, faster than eta_y = 2 m/s assumed by 'x' "
+        "(agents[0].strategy.eta_y): a scripted agent must respect the speed the strategy "
+        "agents assume",
+    )
+    raw["agents"][1]["params"]["waypoints"][1][0] = 20.0  # 1.5 m/s
+    assert ok(raw).warnings == []
+    raw["agents"][1]["params"]["waypoints"][0][1] = -19.0  # not at its initial position
+    path, msg = one_error(raw)
+    assert path == "agents[1].params.waypoints[0]"
+    assert msg.startswith("must start at the agent's position")
+
+
+@pytest.mark.parametrize(
+    ("change", "expected"),
+    [
+        (
+            {"kappa": 50.0},
+            ("agents[0].strategy.kappa", "give eta_x or kappa (eta_x = mu/kappa), not both"),
+        ),
+        (
+            {"eta_x": None},
+            ("agents[0].strategy.eta_x", "missing (give eta_x, or kappa with eta_x = mu/kappa)"),
+        ),
+        (
+            {"sampling": "fixed"},
+            ("agents[0].strategy.period", 'missing (required with sampling = "fixed")'),
+        ),
+        (
+            {"period": 0.5},
+            (
+                "agents[0].strategy.period",
+                "only allowed with sampling = \"fixed\" (sampling is 'corrected')",
+            ),
+        ),
+        (
+            {"r": 3.75},
+            (
+                "agents[0].strategy.r",
+                'not allowed with design = "optimal" (the design calculator sets r and theta)',
+            ),
+        ),
+        (
+            {"design": "given", "theta": 0.1},
+            ("agents[0].strategy.r", 'missing (required with design = "given")'),
+        ),
+    ],
+)
+def test_strategy_key_combinations(change, expected):
+    raw = base()
+    s = raw["agents"][0]["strategy"]
+    for k, v in change.items():
+        if v is None:
+            del s[k]
+        else:
+            s[k] = v
+    assert one_error(raw) == expected
+
+
+def test_infeasible_optimal_design():
+    raw = base()
+    raw["agents"][0]["strategy"]["eta_y"] = 4.0
+    raw["agents"][1]["params"]["speed"] = 4.0
+    assert one_error(raw) == (
+        "agents[0].strategy.design",
+        '"optimal": no design satisfies Theorem 4.2: Thm 4.2 needs eta_x > eta_y, got '
+        "eta_x = 4.0, eta_y = 4.0",
+    )
+
+
+def test_deadlock_and_checks_rules():
+    raw = base()
+    raw["deadlock"] = {"enabled": True, "epsilon": 0.8}
+    raw["checks"]["min_observations"] = 5
+    raw["checks"]["max_observations"] = 4
+    assert errors_of(raw) == [
+        ("deadlock.sigma", "missing (required when enabled = true)"),
+        ("checks.max_observations", "must be >= min_observations = 5, got 4"),
+    ]
+
+
+def test_desired_trajectory_rules():
+    raw = base()
+    raw["agents"][0]["desired"] = {"type": "waypoints", "points": [[0.0, 0.0]], "speed": 1.0}
+    assert one_error(raw) == (
+        "agents[0].desired.points",
+        "must be a list of at least 2 vectors, got list [[0.0, 0.0]]",
+    )
+    raw["agents"][0]["desired"]["points"] = [[0.0, 0.0], [0.0, 0.0]]
+    assert one_error(raw) == (
+        "agents[0].desired.points[1]",
+        "must differ from the previous point",
+    )
+    raw["agents"][0]["desired"] = {
+        "type": "circle",
+        "center": [0.0, 0.0],
+        "radius": 20.0,
+        "omega": 0.1,
+        "e1": [1.0, 1.0],
+    }
+    assert one_error(raw) == (
+        "agents[0].desired.e1",
+        "must be a unit vector, got norm 1.4142135623730951",
+    )
+
+
+# --- warnings ---------------------------------------------------------------------------------
+
+
+def _warned(raw: dict, name: str) -> str:
+    sc = ok(raw)
+    hits = [w for w in sc.warnings if f" {name} does not hold" in w]
+    assert len(hits) == 1, sc.warnings
+    return hits[0]
+
+
+def test_warning_eta_x_not_above_eta_y():
+    raw = given_design(base())
+    raw["agents"][0]["strategy"]["eta_y"] = 4.0
+    raw["agents"][1]["params"]["speed"] = 4.0
+    w = _warned(raw, "eta_order")
+    assert w.startswith("x/y (Theorem 4.2): eta_order does not hold: Thm 4.2: eta_x > eta_y")
+    assert w.endswith("(value 4, limit 4, margin 0)")
+
+
+def test_warning_45_broken():
+    raw = base()
+    raw["agents"][0]["strategy"]["mu_g"] = 150.0  # mu - mu_g = 50 < 100.0002 (4.6.1)
+    w = _warned(raw, "desired_trajectory_bound")
+    assert "(4.5): sup ||xdd_d + kappa xd_d|| <= mu - mu_g" in w
+    assert "(value 100, limit 50, margin -50)" in w
+
+
+def test_warning_initial_speed_above_eta_x():
+    raw = base()
+    raw["agents"][0]["velocity"] = [0.0, 5.0]
+    w = _warned(raw, "initial_speed_x")
+    assert "(value 5, limit 4, margin -1)" in w
+
+
+def test_warning_chapter_sampling_and_fast_obstacle():
+    raw = base()
+    raw["agents"][0]["strategy"]["sampling"] = "chapter"
+    raw["agents"][1]["params"]["speed"] = 2.5
+    sc = ok(raw)
+    assert any("chapter_sampling_gap does not hold" in w for w in sc.warnings)
+    assert "x/y: agent 'y' may move at 2.5 m/s > eta_y = 2 assumed by 'x'" in sc.warnings
+
+
+def test_warnings_do_not_block_the_run():
+    raw = base()
+    raw["agents"][0]["velocity"] = [0.0, 5.0]
+    sc = ok(raw)
+    assert sc.warnings and len(sc.agents) == 2
+
+
+# --- design = "optimal", kappa ------------------------------------------------------------------
+
+
+def test_optimal_design_noncooperative_uses_theorem_42_unrounded():
+    sc = loads(template("t"), registry=REG)
+    o = optimum(mu=200.0, eta_x=4.0, eta_y=2.0, R=10.0, T0=0.5, rho=0.8)
+    s = sc.agents[0].strategy
+    assert (s.r, s.theta) == (o.r, o.theta)
+    assert s.r == pytest.approx(3.75) and s.theta == pytest.approx(0.0962147, abs=1e-7)  # 4.6.1
+    (note,) = sc.design_notes
+    assert (note.agent, note.theorem, note.eta_y, note.mu_y) == ("x", "4.2", 2.0, None)
+    assert note.rounded == (3.75, 0.1)  # the chapter's 4.6.1 design
+    assert str(note).startswith("x: design = optimal, Theorem 4.2 (eta_y = 2): r = 3.75 m")
+
+
+def _cooperative_raw() -> dict:
+    # 4.6.2 (NOTES): x(0) = y_d = (-20, -20), y(0) = x_d = (20, 20), mu = 100, eta = 3
+    strat = {
+        "mu": 100.0,
+        "eta_x": 3.0,
+        "R": 10.0,
+        "T0": 0.5,
+        "rho": 0.95,
+        "eta_y": 3.0,
+        "kappa_g": 5.0,
+        "mu_g": 100.0,
+        "design": "optimal",
+    }
+    raw = base()
+    raw["agents"] = [
+        {
+            "name": "x",
+            "position": [-20.0, -20.0],
+            "behaviour": "cooperative",
+            "desired": {"type": "set_point", "position": [20.0, 20.0]},
+            "strategy": dict(strat),
+        },
+        {
+            "name": "y",
+            "position": [20.0, 20.0],
+            "behaviour": "cooperative",
+            "desired": {"type": "set_point", "position": [-20.0, -20.0]},
+            "strategy": dict(strat, first_sample=0.25),
+        },
+    ]
+    return raw
+
+
+def test_optimal_design_cooperative_uses_theorem_43():
+    sc = ok(_cooperative_raw())
+    o = optimum(
+        mu=100.0, eta_x=3.0, eta_y=3.0, R=10.0, T0=0.5, rho=0.95, cooperative=True, mu_y=100.0
+    )
+    for a in sc.agents:
+        assert (a.strategy.r, a.strategy.theta) == (o.r, o.theta)
+    assert sc.agents[0].strategy.r == pytest.approx(3.6842105, abs=1e-6)  # 4.6.2, unrounded
+    assert [(n.agent, n.theorem, n.mu_y) for n in sc.design_notes] == [
+        ("x", "4.3", 100.0),
+        ("y", "4.3", 100.0),
+    ]
+    assert [n.rounded for n in sc.design_notes] == [(3.7, 0.12)] * 2  # the chapter's 4.6.2
+    assert isinstance(sc.agents[0].desired, SetPoint)
+    assert sc.warnings == []
+
+
+def test_optimal_design_with_three_strategy_agents_is_noncooperative():
+    raw = _cooperative_raw()
+    for a in raw["agents"]:
+        a["strategy"]["eta_y"] = 2.0
+    third = copy.deepcopy(raw["agents"][0])
+    third.update(name="z", position=[20.0, -20.0])
+    raw["agents"].append(third)
+    sc = ok(raw)
+    assert {n.theorem for n in sc.design_notes} == {"4.2"}
+    assert any("3 agents" in w for w in sc.warnings)
+
+
+def test_kappa_instead_of_eta_x():
+    raw = base()
+    s = raw["agents"][0]["strategy"]
+    del s["eta_x"]
+    s["kappa"] = 50.0
+    by_kappa = ok(raw).agents[0].strategy
+    by_eta = loads(template("t"), registry=REG).agents[0].strategy
+    assert by_kappa == by_eta
+    assert by_kappa.eta_x == 4.0 and by_kappa.kappa == 50.0
+
+
+def test_deadlock_table_reaches_every_strategy_agent():
+    raw = _cooperative_raw()
+    raw["deadlock"] = {"enabled": True, "epsilon": 0.5, "sigma": 10.0}
+    for a in ok(raw).agents:
+        s = a.strategy
+        assert (s.deadlock, s.epsilon, s.sigma) == (True, 0.5, 10.0)
+    raw["deadlock"]["enabled"] = False
+    for a in ok(raw).agents:
+        assert a.strategy.deadlock is False and a.strategy.epsilon == 0.0
+
+
+def test_explicit_values_reach_the_api_objects():
+    raw = given_design(base())
+    raw["agents"][0]["strategy"].update(sampling="fixed", period=0.25, beyond_R="held")
+    raw["checks"]["final_tracking_error"] = 0.01
+    sc = ok(raw)
+    assert sc.agents[0].strategy == Strategy(
+        mu=200.0,
+        eta_x=4.0,
+        R=10.0,
+        T0=0.5,
+        rho=0.8,
+        eta_y=2.0,
+        r=3.75,
+        theta=0.1,
+        kappa_g=25.0,
+        mu_g=60.0,
+        sampling="fixed",
+        period=0.25,
+        beyond_R="held",
+    )
+    assert isinstance(sc.agents[0].behaviour, Vehicle)
+    assert sc.checks.final_tracking_error == 0.01 and sc.checks.omega is True
+    assert sc.n_steps == 60000 and sc.record_every == 10
+
+
+# --- writing and key paths -------------------------------------------------------------------
+
+
+def test_round_trip_dumps_loads():
+    sc = loads(template("t"), registry=REG)
+    again = loads(dumps(sc.raw), registry=REG)
+    assert again.raw == sc.raw
+    assert again.agents == sc.agents
+
+
+def test_dumps_converts_numpy_and_drops_none():
+    raw = base()
+    set_key(raw, "agents[0].strategy.T0", np.float64(0.25))
+    set_key(raw, "agents[0].position", np.array([20.0, 0.0]))
+    set_key(raw, "seed", np.int64(3))
+    set_key(raw, "checks.omega", np.bool_(True))
+    set_key(raw, "checks.final_tracking_error", None)
+    sc = ok(raw)
+    assert sc.agents[0].strategy.T0 == 0.25 and sc.seed == 3
+    assert "final_tracking_error" not in dumps(raw)
+    with pytest.raises(TypeError, match=r"agents\[0\]\.position\[1\]: TOML has no null"):
+        set_key(raw, "agents[0].position", [1.0, None])
+        dumps(raw)
+
+
+def test_get_set_delete_key():
+    raw = base()
+    assert get_key(raw, "agents[0].strategy.T0") == 0.5
+    set_key(raw, "agents[0].strategy.T0", 0.25)
+    assert raw["agents"][0]["strategy"]["T0"] == 0.25
+    set_key(raw, "agents[1].desired.type", "set_point")  # creates the table
+    assert raw["agents"][1]["desired"] == {"type": "set_point"}
+    set_key(raw, "agents[0].position[1]", 1.0)
+    assert raw["agents"][0]["position"] == [20.0, 1.0]
+    set_key(raw, 'agents[1].params."odd key"', 1)
+    assert get_key(raw, 'agents[1].params."odd key"') == 1
+    assert delete_key(raw, 'agents[1].params."odd key"') == 1
+    assert parse_key('a[0][2]."b.c".d') == ["a", 0, 2, "b.c", "d"]
+    with pytest.raises(KeyPathError, match=r"no key agents\[0\]\.strategy\.T1"):
+        get_key(raw, "agents[0].strategy.T1")
+    with pytest.raises(KeyError):
+        get_key(raw, "agents[5].name")
+    for bad in ("", "a..b", "a.", "[0]", "a b", "a[x]"):
+        with pytest.raises(KeyPathError, match="malformed key path"):
+            parse_key(bad)
+
+
+def test_error_paths_are_key_paths():
+    raw = base()
+    raw["agents"][1]["params"]["speed"] = "fast"
+    raw["agents"][0]["strategy"]["rho"] = 1.2
+    for path, _ in errors_of(raw):
+        get_key(raw, path)  # every reported path names the offending key
+
+
+def test_dump_is_atomic_and_keeps_the_mode(tmp_path):
+    p = tmp_path / "s.toml"
+    raw = base()
+    dump(raw, p)
+    assert tomllib.loads(p.read_text(encoding="utf-8")) == raw
+    os.chmod(p, 0o640)
+    raw["seed"] = 7
+    dump(raw, p)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o640
+    assert tomllib.loads(p.read_text(encoding="utf-8"))["seed"] == 7
+    raw["seed"] = object()
+    with pytest.raises(TypeError):
+        dump(raw, p)
+    assert tomllib.loads(p.read_text(encoding="utf-8"))["seed"] == 7  # untouched
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["s.toml"]  # no temporary left
+
+
+# --- shipped scenarios -----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.name for p in SHIPPED])
+def test_shipped_scenarios_load(path):
+    sc = load(path)
+    assert sc.agents and sc.file == str(path)
+
+
+# --- fuzzing: load either succeeds or raises a ScenarioError naming a line or a key path -------
+
+_LINE = re.compile(r"^fuzz\.toml:\d+:\d+: TOML syntax error: \S")
+
+
+def _check(text: str | bytes, registry=REG) -> None:
+    try:
+        sc = loads(text, file="fuzz.toml", registry=registry)
+    except ScenarioError as e:
+        msg = str(e)
+        if _LINE.match(msg):
+            assert "\n" not in msg
+            return
+        assert e.errors
+        for path, why in e.errors:
+            assert path and why and "\n" not in path + why, (path, why)
+        assert msg.split("\n") == [f"fuzz.toml: {p}: {m}" for p, m in e.errors]
+    else:
+        assert isinstance(sc, Scenario)
+
+
+_KEYS = sorted({k.name for t in TABLES for k in t.all_keys()} | {"type", "target", "speed"})
+_scalars = (
+    st.booleans()
+    | st.integers(min_value=-(2**63), max_value=2**63 - 1)
+    | st.floats(allow_nan=True, allow_infinity=True)
+    | st.text(max_size=12)
+    | st.sampled_from(["vehicle", "pursuing", "circle", "corrected", "optimal", "x", "y"])
+)
+_values = st.recursive(
+    _scalars,
+    lambda inner: st.lists(inner, max_size=4)
+    | st.dictionaries(st.sampled_from(_KEYS) | st.text(max_size=6), inner, max_size=5),
+    max_leaves=20,
+)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.dictionaries(st.sampled_from(_KEYS) | st.text(max_size=8), _values, max_size=12))
+def test_fuzz_random_documents(doc):
+    try:
+        text = tomli_w.dumps(doc)
+    except (TypeError, ValueError):
+        return
+    _check(text)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.text(max_size=200) | st.binary(max_size=200))
+def test_fuzz_random_text(text):
+    _check(text)
+
+
+_WEIRD = [
+    0,
+    -1,
+    0.0,
+    -0.0,
+    1e308,
+    -1e308,
+    5e-324,
+    1e-300,
+    math.nan,
+    math.inf,
+    -math.inf,
+    2**63 - 1,
+    -(2**63),
+    "",
+    "x",
+    "vehicle",
+    "scripted",
+    "fixed",
+    "optimal",
+    "waypoints",
+    [],
+    {},
+    True,
+    [1.0],
+    [1.0, 2.0, 3.0],
+    [[0.0, 1.0, 2.0], [1.0, 3.0, 2.0]],
+    {"a": 1},
+]
+
+
+def _paths(node, prefix=""):
+    if isinstance(node, dict):
+        for k, v in node.items():
+            p = f"{prefix}.{k}" if prefix else k
+            yield p
+            yield from _paths(v, p)
+    elif isinstance(node, list):
+        for j, v in enumerate(node):
+            p = f"{prefix}[{j}]"
+            yield p
+            yield from _paths(v, p)
+
+
+def _bases() -> list[dict]:
+    out = [base(), given_design(base()), _cooperative_raw()]
+    for p in SHIPPED:
+        try:
+            out.append(tomllib.loads(p.read_text(encoding="utf-8")))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError):
+            pass
+    return out
+
+
+_BASES = _bases()
+
+
+@st.composite
+def _mutated(draw):
+    raw = copy.deepcopy(draw(st.sampled_from(_BASES)))
+    for _ in range(draw(st.integers(1, 3))):
+        paths = list(_paths(raw))
+        if not paths:
+            break
+        path = draw(st.sampled_from(paths))
+        op = draw(st.sampled_from(["delete", "set", "scale", "unknown"]))
+        if op == "delete":
+            delete_key(raw, path)
+        elif op == "set":
+            set_key(raw, path, draw(st.sampled_from(_WEIRD) | _scalars))
+        elif op == "scale":
+            v = get_key(raw, path)
+            if isinstance(v, int | float) and not isinstance(v, bool):
+                f = draw(st.sampled_from([-1.0, 0.0, 1e-9, 0.5, 1.5, 1e9, math.inf]))
+                set_key(raw, path, v * f)
+        else:
+            v = get_key(raw, path)
+            if isinstance(v, dict):
+                v[draw(st.sampled_from(_KEYS) | st.text(min_size=1, max_size=6))] = draw(_scalars)
+    return raw
+
+
+@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_mutated())
+def test_fuzz_mutated_scenarios(raw):
+    try:
+        text = dumps(raw)
+    except (TypeError, ValueError):
+        return
+    _check(text)
