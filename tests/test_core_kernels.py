@@ -970,7 +970,7 @@ def test_core_is_bit_for_bit_reproducible(make):
 
 
 #: Lemma 4.1 integration tolerance: ||xdot|| <= eta_x (1 + LEMMA41_RTOL) on the RK4 path.
-LEMMA41_RTOL = 1e-6
+LEMMA41_RTOL = 1e-9
 
 
 @SIMS

@@ -20,7 +20,9 @@ class Cooperative(Behaviour):
     """Another vehicle running the same strategy (Theorem 4.3's cooperative agent)."""
 
     name = "cooperative"
-    summary = "runs the same avoidance strategy as the vehicle (Theorem 4.3); needs [agents.strategy]"
+    summary = (
+        "runs the same avoidance strategy as the vehicle (Theorem 4.3); needs [agents.strategy]"
+    )
     strategy = True
 
 
