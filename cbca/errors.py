@@ -6,7 +6,16 @@ class CbcaError(Exception):
 
 
 class ScenarioError(CbcaError):
-    """A scenario file or value is invalid; the message names the file and the key path."""
+    """A scenario file or value is invalid; the message names the file and the key path.
+
+    ``errors`` lists every (key path, message) found in the file; ``line`` and ``col`` are set
+    for TOML syntax errors.
+    """
+
+    errors: list[tuple[str, str]] = []
+    file: str | None = None
+    line: int | None = None
+    col: int | None = None
 
 
 class SimulationError(CbcaError):

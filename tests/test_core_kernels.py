@@ -387,19 +387,21 @@ def test_perpendicular_unit_2d_side_does_not_flip(c, which):
 @FAST
 @given(unit_vectors(3), st.integers(0, 1))
 def test_perpendicular_unit_3d_continuous_off_vertical(u, k):
-    # in 3D, away from the vertical, v_perp is the horizontal left turn and is continuous
-    # when a horizontal component crosses zero
-    assume(math.hypot(u[0], u[1]) > 0.1)
+    # in 3D, away from the vertical, v_perp is the horizontal left turn e_z x a/||.|| and
+    # moves continuously while a horizontal component of a sweeps through zero
+    other = u[1 - k]
+    assume(abs(other) > 0.1)
     prev = None
-    for si in np.linspace(-1e-4, 1e-4, 41):
+    for si in np.concatenate([np.linspace(-1e-4, 1e-4, 41), [0.0, -0.0]]):
         a = u.copy()
-        a[k] = si + (u[k] if abs(u[k]) > 0.05 else 0.0)
+        a[k] = si
         out = np.empty(3)
         perpendicular_unit(as_c(a), out)
         assert out[2] == 0.0
-        assert np.cross(a, out)[2] >= 0.0  # left of a, seen from above
-        if prev is not None:
-            assert np.linalg.norm(out - prev) < 1e-3
+        assert np.cross(a, out)[2] > 0.0  # left of a, seen from above
+        np.testing.assert_allclose(out, naive.naive_vperp(a), atol=1e-15)
+        if prev is not None and si != 0.0:
+            assert np.linalg.norm(out - prev) <= 1e-4 / abs(other)
         prev = out.copy()
 
 
@@ -1070,6 +1072,18 @@ def test_naive_simulate_matches_core_462():
     assert dx <= 1e-9 and dv <= 1e-8
     assert len(res.gamma_switches) > 0
     assert {0.0, 1.0} <= set(res.observations[:, 1])
+
+
+@pytest.mark.slow
+def test_naive_simulate_matches_core_461_two_encounters():
+    # 4.6.1 for 60 s: the encounters at t ~ 16 s and t ~ 48 s (4.6.1, Fig. 4.4/4.5)
+    agents = agents_461()
+    res = simulate(agents, 60.0, 1e-3)
+    nv = naive.naive_simulate(agents, 60.0, 1e-3)
+    dx, dv = _compare(res, nv)
+    assert dx <= 1e-9 and dv <= 1e-8
+    seen = res.observations[res.observations[:, 5] == 1.0, 0]
+    assert seen.min() < 20.0 and seen.max() > 40.0
 
 
 def _variant_3d_held():

@@ -340,7 +340,10 @@ def test_position_of_the_wrong_length_and_3d():
     assert one_error(raw) == ("agents[0].velocity", "must have 2 numbers (dim = 2), got 1")
     raw = base()
     raw["dim"] = 3
-    assert ("agents[0].position", "must have 3 numbers (dim = 3), got 2; set dim = 2 for a 2D scenario") in errors_of(raw)
+    assert (
+        "agents[0].position",
+        "must have 3 numbers (dim = 3), got 2; set dim = 2 for a 2D scenario",
+    ) in errors_of(raw)
 
 
 def test_duplicate_agent_names():
@@ -474,6 +477,45 @@ def test_desired_trajectory_rules():
     )
 
 
+@pytest.mark.parametrize(
+    ("desired", "cls"),
+    [
+        ({"type": "set_point"}, "SetPoint"),
+        ({"type": "line", "start": [20.0, 0.0], "velocity": [0.0, 1.0]}, "Line"),
+        (
+            {"type": "figure_eight", "center": [0.0, 0.0], "size": 20.0, "omega": 0.05},
+            "FigureEight",
+        ),
+        (
+            {"type": "waypoints", "points": [[20.0, 0.0], [20.0, 10.0], [0.0, 10.0]], "speed": 1.0},
+            "Waypoints",
+        ),
+    ],
+)
+def test_every_trajectory_type(desired, cls):
+    raw = base()
+    raw["agents"][0]["desired"] = desired
+    sc = ok(raw)
+    assert type(sc.agents[0].desired).__name__ == cls
+    if cls == "SetPoint":
+        assert sc.agents[0].desired == SetPoint((20.0, 0.0))  # the initial position
+
+
+def test_a_3d_scenario_with_a_tilted_circle():
+    raw = base()
+    raw["dim"] = 3
+    raw["agents"][0]["position"] = [20.0, 0.0, 0.0]
+    raw["agents"][0]["velocity"] = [0.0, 0.0, 0.0]
+    raw["agents"][0]["desired"].update(
+        center=[0.0, 0.0, 0.0], e1=[1.0, 0.0, 0.0], e2=[0.0, 0.0, 1.0]
+    )
+    raw["agents"][1]["position"] = [-20.0, 0.0, 0.0]
+    sc = ok(raw)
+    assert sc.dim == 3 and sc.agents[0].desired.e2 == (0.0, 0.0, 1.0)
+    raw["agents"][0]["desired"]["e2"] = [0.6, 0.8, 0.0]
+    assert one_error(raw) == ("agents[0].desired.e2", "must be orthogonal to e1, got e1 . e2 = 0.6")
+
+
 # --- warnings ---------------------------------------------------------------------------------
 
 
@@ -540,14 +582,13 @@ def test_optimal_design_noncooperative_uses_theorem_42_unrounded():
 
 
 def _cooperative_raw() -> dict:
-    # 4.6.2 (NOTES): x(0) = y_d = (-20, -20), y(0) = x_d = (20, 20), mu = 100, eta = 3
+    # 4.6.2 (NOTES): x(0) = y_d = (-20, -20), y(0) = x_d = (20, 20); mu = 100 for both,
+    # eta_x = 4 and eta_y = 3 (kappa_y = 100/3), R = 10, T0 = 0.5, rho = 0.95
     strat = {
         "mu": 100.0,
-        "eta_x": 3.0,
         "R": 10.0,
         "T0": 0.5,
         "rho": 0.95,
-        "eta_y": 3.0,
         "kappa_g": 5.0,
         "mu_g": 100.0,
         "design": "optimal",
@@ -559,14 +600,14 @@ def _cooperative_raw() -> dict:
             "position": [-20.0, -20.0],
             "behaviour": "cooperative",
             "desired": {"type": "set_point", "position": [20.0, 20.0]},
-            "strategy": dict(strat),
+            "strategy": dict(strat, eta_x=4.0, eta_y=3.0),
         },
         {
             "name": "y",
             "position": [20.0, 20.0],
             "behaviour": "cooperative",
             "desired": {"type": "set_point", "position": [-20.0, -20.0]},
-            "strategy": dict(strat, first_sample=0.25),
+            "strategy": dict(strat, kappa=100.0 / 3.0, eta_y=4.0, first_sample=0.25),
         },
     ]
     return raw
@@ -575,14 +616,16 @@ def _cooperative_raw() -> dict:
 def test_optimal_design_cooperative_uses_theorem_43():
     sc = ok(_cooperative_raw())
     o = optimum(
-        mu=100.0, eta_x=3.0, eta_y=3.0, R=10.0, T0=0.5, rho=0.95, cooperative=True, mu_y=100.0
+        mu=100.0, eta_x=4.0, eta_y=3.0, R=10.0, T0=0.5, rho=0.95, cooperative=True, mu_y=100.0
     )
     for a in sc.agents:
-        assert (a.strategy.r, a.strategy.theta) == (o.r, o.theta)
-    assert sc.agents[0].strategy.r == pytest.approx(3.6842105, abs=1e-6)  # 4.6.2, unrounded
-    assert [(n.agent, n.theorem, n.mu_y) for n in sc.design_notes] == [
-        ("x", "4.3", 100.0),
-        ("y", "4.3", 100.0),
+        assert (a.strategy.r, a.strategy.theta) == pytest.approx((o.r, o.theta), rel=1e-12)
+    x = sc.agents[0].strategy
+    assert x.r == pytest.approx(3.6842105, abs=1e-6)  # 4.6.2, unrounded (NOTES)
+    assert x.theta == pytest.approx(0.1177202, abs=1e-6)
+    assert [(n.agent, n.theorem, n.eta_y, n.mu_y) for n in sc.design_notes] == [
+        ("x", "4.3", 3.0, 100.0),
+        ("y", "4.3", 4.0, 100.0),
     ]
     assert [n.rounded for n in sc.design_notes] == [(3.7, 0.12)] * 2  # the chapter's 4.6.2
     assert isinstance(sc.agents[0].desired, SetPoint)
@@ -590,15 +633,18 @@ def test_optimal_design_cooperative_uses_theorem_43():
 
 
 def test_optimal_design_with_three_strategy_agents_is_noncooperative():
-    raw = _cooperative_raw()
-    for a in raw["agents"]:
-        a["strategy"]["eta_y"] = 2.0
-    third = copy.deepcopy(raw["agents"][0])
-    third.update(name="z", position=[20.0, -20.0])
-    raw["agents"].append(third)
+    raw = base()
+    vehicle = raw["agents"][0]
+    raw["agents"][1] = dict(copy.deepcopy(vehicle), name="y", position=[-20.0, 0.0])
+    raw["agents"][1].pop("desired")
+    raw["agents"].append(dict(copy.deepcopy(raw["agents"][1]), name="z", position=[0.0, -20.0]))
     sc = ok(raw)
-    assert {n.theorem for n in sc.design_notes} == {"4.2"}
-    assert any("3 agents" in w for w in sc.warnings)
+    assert [(n.agent, n.theorem) for n in sc.design_notes] == [
+        ("x", "4.2"),
+        ("y", "4.2"),
+        ("z", "4.2"),
+    ]
+    assert any("3 agents: Theorems 4.2 and 4.3 cover two agents" in w for w in sc.warnings)
 
 
 def test_kappa_instead_of_eta_x():
@@ -760,8 +806,10 @@ _scalars = (
 )
 _values = st.recursive(
     _scalars,
-    lambda inner: st.lists(inner, max_size=4)
-    | st.dictionaries(st.sampled_from(_KEYS) | st.text(max_size=6), inner, max_size=5),
+    lambda inner: (
+        st.lists(inner, max_size=4)
+        | st.dictionaries(st.sampled_from(_KEYS) | st.text(max_size=6), inner, max_size=5)
+    ),
     max_leaves=20,
 )
 

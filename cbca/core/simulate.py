@@ -44,10 +44,10 @@ from cbca.core._jit import (
     jit,
     jit_sig,
 )
-from cbca.core.avoidance import avoidance_control
+from cbca.core.avoidance import avoidance_gain
 from cbca.core.geometry import closest_approach
 from cbca.core.sampling import LP_DT, LP_R
-from cbca.core.tracking import perpendicular_unit, saturated_g
+from cbca.core.tracking import perpendicular_unit
 from cbca.core.trajectory import eval_desired
 
 # Agent kinds.
@@ -129,29 +129,39 @@ def _cross(ta, da, tb, db, thr):
 
 
 @jit
-def _strategy_deriv(i, t, Xs, Vs, SP, TRJ, ntrk, trk_y, gamma_i, n, des, ua, tmp, out):
+def _strategy_deriv(i, t, Xs, Vs, SP, TRJ, ntrk, trk_y, gamma_i, n, des, ua, vp, out):
     """State derivative of strategy agent i, control law (4.3) with (4.4)/(4.24) and (4.7).
 
-    Writes (xdot, u) into ``out`` (2n,) and ua into ``ua``; returns
-    (||ua||, h_gamma, ||xdd_d + kappa xd_d||, coincidences).
+    Writes (xdot, u) into ``out`` (2n,) and ua into ``ua`` (n,); ``vp`` (n,) is scratch.
+    Returns (||ua||, h_gamma, ||xdd_d + kappa xd_d||, coincidences). Written with scalar
+    helpers only: array views passed to non-inlined helpers cost more than the arithmetic.
     """
     mu = SP[i, SP_MU]
     kappa = SP[i, SP_KAPPA]
+    r = SP[i, SP_r]
+    h = SP[i, SP_H]
+    R = SP[i, SP_R]
+    kappa_a = SP[i, SP_KAPPA_A]
     eval_desired(TRJ[i], t, n, des)
-    # ua: sum over the held samples, scaled so that ||ua|| <= mu (4.7)
+    # ua (4.7): summed over the held samples, scaled so that ||ua|| <= mu
     for a in range(n):
         ua[a] = 0.0
     coinc = 0
-    vk = tmp[0:n]
-    uak = tmp[n : 2 * n]
     for k in range(ntrk[i]):
+        d2 = 0.0
         for a in range(n):
-            vk[a] = Xs[i, a] - trk_y[i, k, a]
-        s = avoidance_control(vk, mu, SP[i, SP_r], SP[i, SP_H], SP[i, SP_R], SP[i, SP_KAPPA_A], uak)
-        if s < 0.0:
+            va = Xs[i, a] - trk_y[i, k, a]
+            d2 += va * va
+        d = math.sqrt(d2)
+        if d == 0.0:
+            # (4.7) is undefined at x = y_k: a fixed escape direction, reported
             coinc += 1
-        for a in range(n):
-            ua[a] += uak[a]
+            ua[0] += mu
+            continue
+        sc = avoidance_gain(d, mu, r, h, R, kappa_a)
+        if sc != 0.0:
+            for a in range(n):
+                ua[a] += sc * (Xs[i, a] - trk_y[i, k, a])
     nua2 = 0.0
     for a in range(n):
         nua2 += ua[a] * ua[a]
@@ -161,36 +171,32 @@ def _strategy_deriv(i, t, Xs, Vs, SP, TRJ, ntrk, trk_y, gamma_i, n, des, ua, tmp
         for a in range(n):
             ua[a] *= sc
         nua = mu
-    # ud (4.4): xdd_d + kappa xd_d - g(x - x_d)
-    e = tmp[2 * n : 3 * n]
-    g = tmp[3 * n : 4 * n]
+    # g of (4.4): kappa_g e inside mu_g/kappa_g, mu_g e/||e|| outside
+    kg = SP[i, SP_KAPPA_G]
+    mug = SP[i, SP_MU_G]
+    e2 = 0.0
     for a in range(n):
-        e[a] = Xs[i, a] - des[a]
-    saturated_g(e, SP[i, SP_KAPPA_G], SP[i, SP_MU_G], g)
-    ff2 = 0.0
+        ea = Xs[i, a] - des[a]
+        e2 += ea * ea
+    ne = math.sqrt(e2)
+    gs = kg if ne * kg <= mug else mug / ne
     w = 1.0 - nua / mu
+    ff2 = 0.0
     hg2 = 0.0
     for a in range(n):
         ff = des[2 * n + a] + kappa * des[n + a]
         ff2 += ff * ff
-        hv = w * (ff - g[a]) + ua[a]  # h_gamma uses the unperturbed ud (NOTES.md)
+        hv = w * (ff - gs * (Xs[i, a] - des[a])) + ua[a]  # h_gamma: unperturbed ud (NOTES.md)
         hg2 += hv * hv
     if gamma_i > 0.0:
-        # (4.24): ud = xdd_d + kappa xd_d - (1 - gamma) g + gamma mu_g v_perp
-        vp = tmp[4 * n : 5 * n]
         perpendicular_unit(ua, vp)
-        mug = SP[i, SP_MU_G]
-        for a in range(n):
-            ud = (
-                des[2 * n + a] + kappa * des[n + a] - (1.0 - gamma_i) * g[a] + gamma_i * mug * vp[a]
-            )
-            out[a] = Vs[i, a]
-            out[n + a] = w * ud + ua[a] - kappa * Vs[i, a]  # (4.3)
-    else:
-        for a in range(n):
-            ud = des[2 * n + a] + kappa * des[n + a] - g[a]
-            out[a] = Vs[i, a]
-            out[n + a] = w * ud + ua[a] - kappa * Vs[i, a]  # (4.3)
+    for a in range(n):
+        ud = des[2 * n + a] + kappa * des[n + a] - gs * (Xs[i, a] - des[a])  # (4.4)
+        if gamma_i > 0.0:
+            # (4.24): ud = xdd_d + kappa xd_d - (1 - gamma) g + gamma mu_g v_perp
+            ud += gamma_i * (gs * (Xs[i, a] - des[a]) + mug * vp[a])
+        out[a] = Vs[i, a]
+        out[n + a] = w * ud + ua[a] - kappa * Vs[i, a]  # (4.3)
     return nua, math.sqrt(hg2), math.sqrt(ff2), coinc
 
 
@@ -336,7 +342,7 @@ def simulate(
     aux = np.zeros((N, 4))
     des = np.empty(3 * n)
     ua = np.empty(n)
-    tmp = np.empty(5 * n)
+    tmp = np.empty(n)
     out = np.empty(2 * n)
     prevX = np.empty_like(X)
     prevQ = np.empty_like(X)

@@ -27,7 +27,7 @@ class RunInfo:
 
     Parameters
     ----------
-    scenario : str
+    name : str
         The scenario's name, shown as the recording's title.
     stem : str
         File stem of the recording: ``<out>/<stem>.rrd``. Also seeds the recording id.
@@ -47,7 +47,7 @@ class RunInfo:
         record of the result (the runner records at the rate already).
     """
 
-    scenario: str
+    name: str
     stem: str
     dim: int
     agents: list[Agent]

@@ -388,6 +388,9 @@ class _Builder:
         if self.errors:
             raise _error(self.file, self.errors)
 
+        for a in drafts:  # no error left means every agent is complete
+            assert a.behaviour is not None and a.desired is not None, a.path
+            assert a.final is not None or not a.runs_strategy, a.path
         agents = [
             Agent(
                 name=a.doc["name"],
@@ -676,8 +679,9 @@ class _Builder:
                 continue
             ctx = PackContext(tuple(names), dim, a.name)
             try:
-                a.behaviour.check(ctx, np.array(a.position, dtype=float))
-                a.behaviour.pack(ctx)
+                with np.errstate(all="ignore"):
+                    a.behaviour.check(ctx, np.array(a.position, dtype=float))
+                    a.behaviour.pack(ctx)
             except ParamError as e:
                 self.err(_param_path(f"{a.path}.params", e.key), e.reason)
                 a.behaviour = None
@@ -705,7 +709,8 @@ class _Builder:
         for a in drafts:
             if a.behaviour is None or a.cls is None or a.cls.name != "scripted":
                 continue
-            v = a.behaviour.speed_bound()
+            with np.errstate(all="ignore"):
+                v = a.behaviour.speed_bound()
             if v is not None and v > eta_y * (1.0 + 1e-12):
                 self.err(
                     f"{a.path}.params.waypoints",
@@ -759,7 +764,9 @@ class _Builder:
                 "only (a slow periodic or long waypoint path)"
             )
         try:
-            pairs = pair_guarantees(agents, horizon)
+            # extreme values make some sides of the conditions inf or nan, which then fail
+            with np.errstate(all="ignore"):
+                pairs = pair_guarantees(agents, horizon)
         except (CbcaError, ArithmeticError, ValueError) as e:
             self.err("agents", f"the conditions of the guarantee cannot be evaluated: {e}")
             return out
@@ -780,7 +787,7 @@ class _Builder:
             for n in g.notes:
                 notes.setdefault(n, []).append(pair)
         out += [f"{', '.join(p)}: {n}" for n, p in notes.items()]
-        return out
+        return list(dict.fromkeys(out))  # both agents of a pair may fail the same condition
 
 
 def _scan_horizon(traj: Any) -> float:

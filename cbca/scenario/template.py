@@ -215,7 +215,8 @@ def _key_rows(table: Table, keys: tuple[Key, ...], prefix: str) -> list[str]:
     ]
     for k in keys:
         path = f"{prefix}.{k.name}" if prefix else k.name
-        cons = "; ".join(x for x in (k.bounds_text(), k.when) if x)
+        items = f"at least {k.min_items} entries" if k.kind == "tables" and k.min_items else ""
+        cons = "; ".join(x for x in (k.bounds_text(), items, k.when) if x)
         rows.append(
             "| "
             + " | ".join(
@@ -381,6 +382,8 @@ def schema_markdown(registry: Any = None, *, builtin_only: bool = False) -> str:
             if cls.strategy
             else "Does not run the strategy: no `[agents.strategy]`."
         )
-        out += ["", f"### `{cls.name}`", "", f"{cls.summary.rstrip('.')}. {runs}".strip(), ""]
+        summary = (cls.summary or "").rstrip(".")
+        summary = f"{summary[:1].upper()}{summary[1:]}. " if summary else ""
+        out += ["", f"### `{cls.name}`", "", f"{summary}{runs}", ""]
         out += _param_rows(cls)
     return "\n".join(out) + "\n"

@@ -1,0 +1,458 @@
+"""Recordings read back and checked against the run's Result.
+
+The recordings are made here (never committed: they open only in adjacent rerun versions)
+and read with ``rerun.chunk.RrdReader``. Example 4.6.1 (chapter Section 4.6.1) is shortened
+to 30 s, 4.6.2 (Section 4.6.2) runs its full 100 s; both at dt = 1e-3 s recorded every 10
+steps (the default 100 Hz). The violation is the head-on pursuit of tests/test_worst_cases.py
+at D = 8.6 m under the chapter's sampling law (4.9), which enters Omega.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from cbca.api import Agent, Circle, Line, simulate
+from cbca.api.examples import example_461, example_462, strategy_461
+from cbca.behaviours.builtin import Pursuing, Trajectory
+from cbca.record import NullRecorder, Recorder, RunInfo, make_recorder
+
+rerun_chunk = pytest.importorskip("rerun.chunk")
+
+DT = 1e-3
+EVERY = 10  # 100 Hz of simulated time
+V_LIMIT = (200.0 - 60.0) / 50.0  # (4.5) at its limit for the 4.6.1 design
+
+
+# --------------------------------------------------------------------------------------
+# reading recordings back
+
+
+def _chunks(path: Path, entity: str, *, static: bool | None = False):
+    reader = rerun_chunk.RrdReader(path)
+    stream = reader.stream().filter(content=f"+ {entity}")
+    return [c for c in stream if static is None or c.is_static == static]
+
+
+def _column(path: Path, entity: str, component: str):
+    """(times in ns, one list per row) of a temporal component of one entity."""
+    times, rows = [], []
+    for c in _chunks(path, entity):
+        b = c.to_record_batch()
+        if component not in b.schema.names:
+            continue
+        times.append(b.column("sim_time").cast(pa.int64()).to_numpy())
+        rows += b.column(component).to_pylist()
+    t = np.concatenate(times) if times else np.zeros(0, np.int64)
+    order = np.argsort(t, kind="stable")
+    return t[order], [rows[k] for k in order]
+
+
+def _scalars(path: Path, entity: str):
+    t, rows = _column(path, entity, "Scalars:scalars")
+    return t, np.array([r[0] for r in rows])
+
+
+def _texts(path: Path, entity: str):
+    t, text = _column(path, entity, "TextLog:text")
+    _, level = _column(path, entity, "TextLog:level")
+    return t, [r[0] for r in text], [r[0] for r in level]
+
+
+def _entity_paths(path: Path) -> set[str]:
+    return {c.entity_path for c in rerun_chunk.RrdReader(path).stream()}
+
+
+def _components(path: Path, entity: str) -> set[str]:
+    out = set()
+    for c in _chunks(path, entity, static=None):
+        out |= set(c.to_record_batch().schema.names)
+    return out
+
+
+def _ns(t: float) -> int:
+    return int(round(t * 1e9))
+
+
+# --------------------------------------------------------------------------------------
+# runs
+
+
+def _record(out: Path, agents, duration: float, stem: str, **info):
+    result = simulate(agents, duration, DT, record_every=EVERY)
+    n = len(agents[0].position)
+    run = RunInfo(info.pop("name", stem), stem, n, agents, **info)
+    path = make_recorder(out).record(run, result)
+    return result, path
+
+
+def pursuit(D: float) -> list[Agent]:
+    """The head-on pursuit of tests/test_worst_cases.py: x at the (4.5) limit along +x,
+    y heading straight at it at eta_y = 2 m/s from distance D."""
+    x = Agent(
+        "x",
+        (0.0, 0.0),
+        velocity=(4.0, 0.0),
+        desired=Line((0.0, 0.0), (V_LIMIT, 0.0)),
+        strategy=strategy_461(sampling="chapter"),
+    )
+    y = Agent("y", (D, 0.0), behaviour=Pursuing(target="x", speed=2.0))
+    return [x, y]
+
+
+def example_461_3d() -> list[Agent]:
+    """4.6.1 lifted into 3D: the same circles in the plane z = 0, y starting above it."""
+    x = Agent(
+        "x",
+        (10.0, 0.0, 0.0),
+        desired=Circle((0.0, 0.0, 0.0), 20.0, 0.1),
+        strategy=strategy_461(sampling="corrected"),
+    )
+    y = Agent(
+        "y",
+        (-10.0, 0.0, 1.0),
+        desired=Circle((0.0, 0.0, 0.0), 20.0, -0.1, phase=math.pi),
+        behaviour=Trajectory(speed=2.0, gain=1.0),
+    )
+    return [x, y]
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("recordings")
+
+
+@pytest.fixture(scope="module")
+def rec_461(out):
+    return _record(
+        out,
+        example_461("chapter"),
+        30.0,
+        "example_461",
+        name="Example 4.6.1 (30 s)",
+        description="The chapter's noncooperative example, shortened.",
+        summary={"passed": True, "expected": "no entry into Omega", "warnings": []},
+    )
+
+
+@pytest.fixture(scope="module")
+def rec_462(out):
+    from cbca.api.examples import DURATION_462
+
+    return _record(out, example_462(), DURATION_462, "example_462")
+
+
+@pytest.fixture(scope="module")
+def rec_violation(out):
+    D = 8.6
+    duration = round((D / 6.0 + 8.0) / DT) * DT
+    return _record(out, pursuit(D), duration, "pursuit_head_on")
+
+
+@pytest.fixture(scope="module")
+def rec_3d(out):
+    return _record(out, example_461_3d(), 20.0, "example_461_3d")
+
+
+# --------------------------------------------------------------------------------------
+# tests
+
+
+def test_file_under_its_stem(rec_461, out):
+    result, path = rec_461
+    assert path == out / "example_461.rrd"
+    assert path.is_file()
+    assert not [p for p in out.iterdir() if p.name.startswith(".")], "temporary file left"
+
+
+def test_entity_paths(rec_461):
+    result, path = rec_461
+    paths = _entity_paths(path)
+    expected = {
+        "/scenario",
+        "/world/agents/x",
+        "/world/agents/y",
+        "/world/agents/x/trail",
+        "/world/agents/x/velocity",
+        "/world/agents/x/control",
+        "/world/desired/x",
+        "/world/desired/x/now",
+        "/world/desired/y",
+        "/world/regions/x/omega",
+        "/world/regions/x/W",
+        "/world/regions/x/h",
+        "/world/regions/x/D",
+        "/world/observations/x/y",
+        "/world/observations/x/y/line",
+        "/metrics/distance/x-y",
+        "/metrics/distance/x-y/r",
+        "/metrics/distance/x-y/r_bar",
+        "/metrics/distance/x-y/R",
+        "/metrics/distance/x-y/min",
+        "/metrics/Tk/x/y",
+        "/metrics/Tk/x/y/samples",
+        "/metrics/u/x",
+        "/metrics/u/y",
+        "/metrics/ua/x",
+        "/metrics/u_bound/x",
+        "/metrics/tracking_error/x",
+        "/metrics/tracking_error/y",
+        "/events/observations",
+        "/events/min_distance",
+        "/events/run",
+    }
+    assert expected <= paths, sorted(expected - paths)
+    # y does not avoid: no regions, no ua; no gamma without (4.24)
+    assert not any(
+        p.startswith(("/world/regions/y", "/metrics/ua/y", "/metrics/gamma")) for p in paths
+    )
+
+
+def test_continuous_quantities_at_the_record_rate(rec_461):
+    result, path = rec_461
+    t, d = _scalars(path, "/metrics/distance/x-y")
+    assert len(t) == len(result.times) == 3001
+    assert np.all(np.diff(t) == _ns(DT * EVERY))
+    np.testing.assert_allclose(d, result.distance(0, 1), rtol=0, atol=1e-12)
+    tp, pos = _column(path, "/world/agents/x", "Points2D:positions")
+    assert len(tp) == len(result.times)
+    np.testing.assert_allclose(np.array([p[0] for p in pos]), result.positions[:, 0], atol=1e-5)
+    # reference lines at r, r_bar and R of the observer's design (4.6.1: 3.75, 4.125, 10 m)
+    for key, value in (("r", 3.75), ("r_bar", 4.125), ("R", 10.0)):
+        _, v = _scalars(path, f"/metrics/distance/x-y/{key}")
+        np.testing.assert_allclose(v, value, rtol=1e-12)
+    _, bound = _scalars(path, "/metrics/u_bound/x")
+    np.testing.assert_allclose(bound, 2 * 200.0)  # 2 mu, 4.6.1: mu = 200 N
+
+
+@pytest.mark.parametrize("which", ["rec_461", "rec_462", "rec_violation"])
+def test_minimum_distance(which, request):
+    result, path = request.getfixturevalue(which)
+    pair = result.pairs[0]
+    # the exact minimum (continuous closest approach) as an event at its exact time
+    t, v = _scalars(path, "/metrics/distance/x-y/min")
+    assert v.tolist() == [pair.min_distance]
+    assert t.tolist() == [_ns(pair.min_distance_time)]
+    te, texts, levels = _texts(path, "/events/min_distance")
+    assert te.tolist() == [_ns(pair.min_distance_time)]
+    value = float(re.search(r"minimum distance ([0-9.e+-]+) m", texts[0]).group(1))
+    assert value == pytest.approx(pair.min_distance, rel=1e-5)
+    assert levels == (["ERROR"] if pair.entered_omega else ["INFO"])
+    # the series on the records never goes below it and comes close to it
+    _, d = _scalars(path, "/metrics/distance/x-y")
+    assert d.min() >= pair.min_distance - 1e-9
+    assert d.min() - pair.min_distance < 0.05  # m, at 100 Hz and <= 6 m/s closing speed
+
+
+@pytest.mark.parametrize("which", ["rec_461", "rec_462", "rec_violation"])
+def test_observation_events(which, request):
+    result, path = request.getfixturevalue(which)
+    obs = result.observations
+    assert len(obs) > 0
+    t, texts, levels = _texts(path, "/events/observations")
+    assert len(t) == len(obs)
+    assert set(levels) == {"DEBUG"}
+    np.testing.assert_array_equal(t, np.sort([_ns(x) for x in obs[:, 0]]))
+    for i, j in {(int(a), int(b)) for a, b in obs[:, 1:3]}:
+        oi, oj = result.names[i], result.names[j]
+        rows = obs[(obs[:, 1] == i) & (obs[:, 2] == j)]
+        tk, Tk = _scalars(path, f"/metrics/Tk/{oi}/{oj}/samples")
+        np.testing.assert_array_equal(Tk, rows[:, 3])
+        tw, pos = _column(path, f"/world/observations/{oi}/{oj}", "Points2D:positions")
+        assert len(tw) == len(rows)
+        # a sample within R is held where it was taken; one beyond R clears the marker
+        for row, p in zip(rows, pos, strict=True):
+            if row[5] > 0.5:
+                np.testing.assert_allclose(p[0], row[6:8], atol=1e-5)
+            else:
+                assert p == []
+
+
+def test_gamma_switches(rec_462):
+    result, path = rec_462
+    g = result.gamma_switches
+    assert len(g) > 0  # 4.6.2 runs (4.24)
+    t, texts, levels = _texts(path, "/events/gamma")
+    assert len(t) == len(g)
+    np.testing.assert_array_equal(t, np.sort([_ns(x) for x in g[:, 0]]))
+    on = sum("gamma on" in s for s in texts)
+    assert on == int(np.sum(g[:, 3] != 0.0))
+    assert len(texts) - on == int(np.sum(g[:, 3] == 0.0))
+    for k, name in enumerate(result.names):
+        rows = g[g[:, 1] == k]
+        tg, values = _scalars(path, f"/metrics/gamma/{name}")
+        # steps: the initial value, one row per switch, the end of the run
+        assert len(tg) == len(rows) + 2
+        np.testing.assert_array_equal(values[1:-1], rows[:, 3])
+
+
+def test_violation_stands_out(rec_violation):
+    result, path = rec_violation
+    pair = result.pairs[0]
+    assert pair.entered_omega and pair.min_distance < 3.75  # the finding of test_worst_cases
+    entries = result.region_events[result.region_events[:, 3] == 2]
+    assert len(entries) >= 1
+    t, texts, levels = _texts(path, "/events/regions")
+    assert len(t) == len(result.region_events)
+    errors = [
+        (tt, s) for tt, s, lv in zip(t, texts, levels, strict=True) if lv in ("ERROR", "CRITICAL")
+    ]
+    assert [tt for tt, _ in errors] == [_ns(x) for x in entries[:, 0]]
+    assert all("OMEGA" in s for _, s in errors)
+    # and the document says so
+    doc = _document(path)
+    assert "inside Omega" in doc
+
+
+def test_no_violation_no_error(rec_461):
+    result, path = rec_461
+    assert not result.entered_omega
+    for entity in ("/events/regions", "/events/min_distance", "/events/observations"):
+        _, _, levels = _texts(path, entity)
+        assert "ERROR" not in levels
+
+
+def _document(path: Path) -> str:
+    (c,) = _chunks(path, "/scenario", static=True)
+    return c.to_record_batch().column("TextDocument:text").to_pylist()[0][0]
+
+
+def test_scenario_document(rec_461):
+    result, path = rec_461
+    doc = _document(path)
+    assert doc.startswith("# Example 4.6.1 (30 s)")
+    assert "The chapter's noncooperative example" in doc
+    # parameters, every design condition with its margin, the result
+    assert "| mu | 200 |" in doc and "| r | 3.75 |" in doc
+    for c in result.pairs[0].conditions:
+        assert f"| {c.name} |" in doc
+    assert "f_bound" in doc and "chapter_sampling_gap" in doc and "**NO**" in doc
+    assert f"{result.pairs[0].min_distance:.6g}" in doc
+    assert "expected: no entry into Omega" in doc
+
+
+def test_default_blueprint(rec_461, rec_462):
+    for (_, path), extra in ((rec_461, set()), (rec_462, {"gamma (4.24)"})):
+        reader = rerun_chunk.RrdReader(path)
+        (bp,) = reader.blueprints()
+        kinds, names = set(), set()
+        for c in reader.stream(store=bp):
+            b = c.to_record_batch()
+            if "ViewBlueprint:class_identifier" in b.schema.names:
+                kinds.add(b.column("ViewBlueprint:class_identifier").to_pylist()[0][0])
+                names.add(b.column("ViewBlueprint:display_name").to_pylist()[0][0])
+        assert kinds == {"2D", "TimeSeries", "TextLog", "TextDocument"}
+        assert {"Distance (m)", "Sampling step T_k (s)", "Events", "Scenario"} | extra <= names
+
+
+def test_3d_run_gets_3d_archetypes(rec_3d):
+    result, path = rec_3d
+    assert "Points3D:positions" in _components(path, "/world/agents/x")
+    assert "Ellipsoids3D:centers" in _components(path, "/world/regions/x/omega")
+    assert "Arrows3D:vectors" in _components(path, "/world/agents/x/velocity")
+    assert "LineStrips3D:strips" in _components(path, "/world/agents/x/trail")
+    reader = rerun_chunk.RrdReader(path)
+    kinds = set()
+    for c in reader.stream(store=reader.blueprints()[0]):
+        b = c.to_record_batch()
+        if "ViewBlueprint:class_identifier" in b.schema.names:
+            kinds.add(b.column("ViewBlueprint:class_identifier").to_pylist()[0][0])
+    assert "3D" in kinds and "2D" not in kinds
+
+
+def _rerun_cli(*args: str, tmp: Path) -> subprocess.CompletedProcess:
+    exe = shutil.which("rerun", path=os.path.dirname(sys.executable)) or shutil.which("rerun")
+    if exe is None:
+        pytest.skip("the rerun binary is not installed")
+    # a private config folder: the CLI's first run writes an analytics config there
+    env = dict(os.environ, XDG_CONFIG_HOME=str(tmp), HOME=str(tmp))
+    return subprocess.run([exe, *args], capture_output=True, text=True, env=env, timeout=120)
+
+
+def test_rrd_verify(rec_461, rec_462, rec_violation, rec_3d, tmp_path):
+    paths = [str(r[1]) for r in (rec_461, rec_462, rec_violation, rec_3d)]
+    p = _rerun_cli("rrd", "verify", *paths, tmp=tmp_path)
+    assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_same_input_same_data(rec_violation, tmp_path):
+    result, path = rec_violation
+    again = make_recorder(tmp_path).record(
+        RunInfo("pursuit_head_on", "pursuit_head_on", 2, pursuit(8.6)), result
+    )
+    p = _rerun_cli("rrd", "compare", str(path), str(again), tmp=tmp_path)
+    assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_record_rate_subsamples(tmp_path):
+    agents = example_461("chapter")
+    result = simulate(agents, 2.0, DT, record_every=1)
+    path = make_recorder(tmp_path).record(RunInfo("s", "s", 2, agents, record_rate=100.0), result)
+    t, _ = _scalars(path, "/metrics/distance/x-y")
+    assert len(t) == 201 and np.all(np.diff(t) == _ns(0.01))
+
+
+def test_interrupted_write_leaves_no_file(rec_violation, tmp_path, monkeypatch):
+    import cbca.record.rerun as rec_mod
+
+    result, good = rec_violation
+    final = tmp_path / "pursuit_head_on.rrd"
+    shutil.copy(good, final)
+    before = final.read_bytes()
+
+    def boom(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rec_mod, "_log_events", boom)
+    run = RunInfo("pursuit", "pursuit_head_on", 2, pursuit(8.6))
+    with pytest.raises(KeyboardInterrupt):
+        make_recorder(tmp_path).record(run, result)
+    # the earlier recording is untouched and no partial file is left behind
+    assert final.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pursuit_head_on.rrd"]
+
+    fresh = tmp_path / "fresh"
+    with pytest.raises(KeyboardInterrupt):
+        make_recorder(fresh).record(RunInfo("pursuit", "new", 2, pursuit(8.6)), result)
+    assert list(fresh.iterdir()) == []
+
+
+def test_make_recorder_choices(tmp_path):
+    assert isinstance(make_recorder(tmp_path, enabled=False), NullRecorder)
+    assert isinstance(make_recorder(None), NullRecorder)
+    r = make_recorder(tmp_path)
+    assert isinstance(r, Recorder) and not isinstance(r, NullRecorder)
+    assert NullRecorder().record(RunInfo("s", "s", 2, []), None) is None
+
+
+def test_null_recorder_does_not_import_rerun(tmp_path):
+    code = textwrap.dedent(
+        f"""
+        import sys
+        from cbca.api import simulate
+        from cbca.api.examples import example_461
+        from cbca.record import RunInfo, make_recorder
+        agents = example_461("chapter")
+        result = simulate(agents, 0.5, 1e-3, record_every=10)
+        rec = make_recorder({str(tmp_path)!r}, enabled=False)
+        assert rec.record(RunInfo("s", "s", 2, agents), result) is None
+        assert "rerun" not in sys.modules, "rerun imported"
+        assert not any(m.startswith(("rerun", "cbca.record.rerun")) for m in sys.modules)
+        for m in ("typer", "cbca.run", "cbca.cli", "cbca.scenario"):
+            assert m not in sys.modules, m
+        print("ok")
+        """
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0 and p.stdout.strip() == "ok", p.stdout + p.stderr
+    assert list(tmp_path.iterdir()) == []
