@@ -216,7 +216,9 @@ class Scripted(Behaviour):
             )
         p0 = np.array(rows[0][1:])
         if np.linalg.norm(p0 - x0) > 1e-9:
-            raise ParamError("waypoints[0]", f"must start at the agent's position {np.asarray(x0).tolist()}")
+            raise ParamError(
+                "waypoints[0]", f"must start at the agent's position {np.asarray(x0).tolist()}"
+            )
 
 
 BUILTINS = (Vehicle, Cooperative, Trajectory, Pursuing, Scripted)
