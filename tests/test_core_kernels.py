@@ -1041,13 +1041,20 @@ def _compare(res, nv):
     assert o1.shape == o2.shape
     o1 = o1[np.lexsort((o1[:, 2], o1[:, 1], o1[:, 0]))]
     o2 = o2[np.lexsort((o2[:, 2], o2[:, 1], o2[:, 0]))]
-    # the observation instants, observers, observed agents and "seen" flags agree exactly
-    np.testing.assert_array_equal(o1[:, [0, 1, 2, 5]], o2[:, [0, 1, 2, 5]])
+    # Observers, observed agents and "seen" flags agree exactly. The reference splits every
+    # agent at every sample instant; the core splits only the observer and reads the others
+    # from their Hermite paths (cbca/core/simulate.py), so a sampled distance -- and the
+    # instant t_k + T_k computed from it -- can differ in the last bits (seen: 4e-15 s).
+    np.testing.assert_array_equal(o1[:, [1, 2, 5]], o2[:, [1, 2, 5]])
+    np.testing.assert_allclose(o1[:, 0], o2[:, 0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(o1[:, 3:5], o2[:, 3:5], rtol=1e-12, atol=1e-9)
-    np.testing.assert_array_equal(res.far_ticks, nv.far_ticks)
+    assert res.far_ticks.shape == nv.far_ticks.shape
+    np.testing.assert_array_equal(res.far_ticks[:, 1:], nv.far_ticks[:, 1:])
+    np.testing.assert_allclose(res.far_ticks[:, 0], nv.far_ticks[:, 0], rtol=0, atol=1e-12)
     g1, g2 = res.gamma_switches, nv.gamma_switches
     assert g1.shape == g2.shape
-    np.testing.assert_array_equal(g1[:, [0, 1, 3]], g2[:, [0, 1, 3]])
+    np.testing.assert_array_equal(g1[:, [1, 3]], g2[:, [1, 3]])
+    np.testing.assert_allclose(g1[:, 0], g2[:, 0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(g1[:, 2], g2[:, 2], rtol=1e-9, atol=1e-9)
     return dx, dv
 

@@ -375,7 +375,7 @@ def _rerun_cli(*args: str, tmp: Path) -> subprocess.CompletedProcess:
     if exe is None:
         pytest.skip("the rerun binary is not installed")
     # a private config folder: the CLI's first run writes an analytics config there
-    env = dict(os.environ, XDG_CONFIG_HOME=str(tmp), HOME=str(tmp))
+    env = dict(os.environ, XDG_CONFIG_HOME=str(tmp), RERUN_ANALYTICS="0")
     return subprocess.run([exe, *args], capture_output=True, text=True, env=env, timeout=120)
 
 
@@ -456,3 +456,14 @@ def test_null_recorder_does_not_import_rerun(tmp_path):
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert p.returncode == 0 and p.stdout.strip() == "ok", p.stdout + p.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_unreachable_viewer_still_writes_the_file(rec_violation, tmp_path):
+    # nothing listens on this port: rerun gives up after its connection timeout (~10 s)
+    result, _ = rec_violation
+    rec = make_recorder(tmp_path, connect="rerun+http://127.0.0.1:9/proxy")
+    path = rec.record(RunInfo("pursuit", "pursuit", 2, pursuit(8.6)), result)
+    assert path == tmp_path / "pursuit.rrd"
+    p = _rerun_cli("rrd", "verify", str(path), tmp=tmp_path / "cfg")
+    assert p.returncode == 0, p.stdout + p.stderr

@@ -4,11 +4,18 @@ Everything here works on float64 arrays in SI units and never validates its inpu
 wrapper in :mod:`cbca.api` does). One call runs a whole scenario.
 
 Time stepping
-    Fixed step ``dt`` with classic RK4. Every sample instant t_k of every observer is
-    honoured exactly: when one falls inside a step, the step is split there, the sample is
-    taken from the state at t_k, and the rest of the step follows (zero-order hold (4.8):
-    y_k is constant between samples). The switch gamma of (4.24) and the set of held
-    samples are evaluated at the start of each (sub)step and held over it.
+    Fixed step ``dt`` with classic RK4, in two passes per step. Pass 1 takes one RK4 step
+    of every agent with the samples held at the step's start; behaviour kernels see every
+    agent's stage states. Pass 2 redoes, alone, each strategy agent that has sample
+    instants strictly inside the step: its step is split at those instants, so every sample
+    instant t_k is honoured exactly and y_k is constant between them (zero-order hold
+    (4.8)). A strategy agent's derivative depends only on its own state and its held
+    samples, so nobody else needs the split. The position y(t_k) sampled inside a step is
+    read from the observed agent's cubic Hermite path over that step (exact at both ends,
+    O(dt^4) inside; agents are redone in index order and read the latest path). Samples at
+    step boundaries read the state itself. The switch gamma of (4.24) is evaluated at the
+    start of each (sub)step and held over it. With dt = 1e-3 s the schedule is the same as
+    splitting every agent at every instant and the paths agree to ~1e-10 m.
 
 Observation schedules (one per ordered pair, without O(N^2) work per step)
     An observer *tracks* the agents it has in range, each with its own schedule from the
@@ -20,7 +27,9 @@ Observation schedules (one per ordered pair, without O(N^2) work per step)
     the per-pair law. "In range" is ||x - y|| <= R when samples beyond R give nothing
     (``held = 0``, the physical reading); with ``held = 1`` (y(t_k) is held even beyond R,
     the literal reading of (4.8)) it is R + eta_x T(R), beyond which a held sample cannot
-    produce any ua before the next one. Per step the cost is O(N) plus the tracked pairs.
+    produce any ua before the next one. While an observer tracks every other agent it has
+    no far ticks. Per step the cost is O(N) plus the tracked pairs (plus O(N^2) for the
+    pair minima, which are tracked for every pair).
 """
 
 from __future__ import annotations
@@ -47,8 +56,8 @@ from cbca.core._jit import (
 from cbca.core.avoidance import avoidance_gain
 from cbca.core.geometry import closest_approach
 from cbca.core.sampling import LP_DT, LP_R
-from cbca.core.tracking import perpendicular_unit
-from cbca.core.trajectory import eval_desired
+from cbca.core.tracking import perpendicular3
+from cbca.core.trajectory import desired3
 
 # Agent kinds.
 KIND_STRATEGY = 0
@@ -129,12 +138,45 @@ def _cross(ta, da, tb, db, thr):
 
 
 @jit
-def _strategy_deriv(i, t, Xs, Vs, SP, TRJ, ntrk, trk_y, gamma_i, n, des, ua, vp, out):
-    """State derivative of strategy agent i, control law (4.3) with (4.4)/(4.24) and (4.7).
+def _desired_cached(i, t, TRJ, DC):
+    """desired3 of agent i at t, remembered in DC[i] (t in column 9): stages 2 and 3 of RK4
+    share their time, and a step's last stage is the next step's first."""
+    if DC[i, 9] == t:
+        return (
+            DC[i, 0],
+            DC[i, 1],
+            DC[i, 2],
+            DC[i, 3],
+            DC[i, 4],
+            DC[i, 5],
+            DC[i, 6],
+            DC[i, 7],
+            DC[i, 8],
+        )
+    q = desired3(TRJ[i], t)
+    for c in range(9):
+        DC[i, c] = q[c]
+    DC[i, 9] = t
+    return q
 
-    Writes (xdot, u) into ``out`` (2n,) and ua into ``ua`` (n,); ``vp`` (n,) is scratch.
-    Returns (||ua||, h_gamma, ||xdd_d + kappa xd_d||, coincidences). Written with scalar
-    helpers only: array views passed to non-inlined helpers cost more than the arithmetic.
+
+@jit
+def _behaviour_desired(i, t, TRJ, DC, n, des):
+    """The desired state of behaviour agent i at t into ``des`` (3n,), through the cache."""
+    q = _desired_cached(i, t, TRJ, DC)
+    for c in range(n):
+        des[c] = q[c]
+        des[n + c] = q[3 + c]
+        des[2 * n + c] = q[6 + c]
+
+
+@jit
+def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, full):
+    """Control u of strategy agent i at (t, x, v): (4.3) with (4.4)/(4.24) and (4.7).
+
+    Three components (the third is 0 in 2D). Returns (u0, u1, u2, ||ua||, h_gamma,
+    ||xdd_d + kappa xd_d||, coincidences); h_gamma and the (4.5) norm only when ``full``.
+    ``DC`` caches each agent's last desired state (x_d, xd_d, xdd_d, t).
     """
     mu = SP[i, SP_MU]
     kappa = SP[i, SP_KAPPA]
@@ -142,115 +184,307 @@ def _strategy_deriv(i, t, Xs, Vs, SP, TRJ, ntrk, trk_y, gamma_i, n, des, ua, vp,
     h = SP[i, SP_H]
     R = SP[i, SP_R]
     kappa_a = SP[i, SP_KAPPA_A]
-    eval_desired(TRJ[i], t, n, des)
+    p0, p1, p2, d0, d1, d2, a0, a1, a2 = _desired_cached(i, t, TRJ, DC)
     # ua (4.7): summed over the held samples, scaled so that ||ua|| <= mu
-    for a in range(n):
-        ua[a] = 0.0
+    ua0 = 0.0
+    ua1 = 0.0
+    ua2 = 0.0
     coinc = 0
     for k in range(ntrk[i]):
-        d2 = 0.0
-        for a in range(n):
-            va = Xs[i, a] - trk_y[i, k, a]
-            d2 += va * va
-        d = math.sqrt(d2)
+        w0 = x0 - trk_y[i, k, 0]
+        w1 = x1 - trk_y[i, k, 1]
+        w2 = x2 - trk_y[i, k, 2]
+        d = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
         if d == 0.0:
             # (4.7) is undefined at x = y_k: a fixed escape direction, reported
             coinc += 1
-            ua[0] += mu
+            ua0 += mu
             continue
         sc = avoidance_gain(d, mu, r, h, R, kappa_a)
-        if sc != 0.0:
-            for a in range(n):
-                ua[a] += sc * (Xs[i, a] - trk_y[i, k, a])
-    nua2 = 0.0
-    for a in range(n):
-        nua2 += ua[a] * ua[a]
-    nua = math.sqrt(nua2)
+        ua0 += sc * w0
+        ua1 += sc * w1
+        ua2 += sc * w2
+    nua = math.sqrt(ua0 * ua0 + ua1 * ua1 + ua2 * ua2)
     if nua > mu:
         sc = mu / nua
-        for a in range(n):
-            ua[a] *= sc
+        ua0 *= sc
+        ua1 *= sc
+        ua2 *= sc
         nua = mu
     # g of (4.4): kappa_g e inside mu_g/kappa_g, mu_g e/||e|| outside
     kg = SP[i, SP_KAPPA_G]
     mug = SP[i, SP_MU_G]
-    e2 = 0.0
-    for a in range(n):
-        ea = Xs[i, a] - des[a]
-        e2 += ea * ea
-    ne = math.sqrt(e2)
+    e0 = x0 - p0
+    e1 = x1 - p1
+    e2 = x2 - p2
+    ne = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
     gs = kg if ne * kg <= mug else mug / ne
+    f0 = a0 + kappa * d0
+    f1 = a1 + kappa * d1
+    f2 = a2 + kappa * d2
+    ud0 = f0 - gs * e0  # (4.4)
+    ud1 = f1 - gs * e1
+    ud2 = f2 - gs * e2
     w = 1.0 - nua / mu
-    ff2 = 0.0
-    hg2 = 0.0
-    for a in range(n):
-        ff = des[2 * n + a] + kappa * des[n + a]
-        ff2 += ff * ff
-        hv = w * (ff - gs * (Xs[i, a] - des[a])) + ua[a]  # h_gamma: unperturbed ud (NOTES.md)
-        hg2 += hv * hv
+    hg = 0.0
+    ff = 0.0
+    if full:
+        # h_gamma of (4.24) with the unperturbed ud (NOTES.md)
+        h0 = w * ud0 + ua0
+        h1 = w * ud1 + ua1
+        h2 = w * ud2 + ua2
+        hg = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        ff = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
     if gamma_i > 0.0:
-        perpendicular_unit(ua, vp)
-    for a in range(n):
-        ud = des[2 * n + a] + kappa * des[n + a] - gs * (Xs[i, a] - des[a])  # (4.4)
-        if gamma_i > 0.0:
-            # (4.24): ud = xdd_d + kappa xd_d - (1 - gamma) g + gamma mu_g v_perp
-            ud += gamma_i * (gs * (Xs[i, a] - des[a]) + mug * vp[a])
-        out[a] = Vs[i, a]
-        out[n + a] = w * ud + ua[a] - kappa * Vs[i, a]  # (4.3)
-    return nua, math.sqrt(hg2), math.sqrt(ff2), coinc
+        # (4.24): ud = xdd_d + kappa xd_d - (1 - gamma) g + gamma mu_g v_perp
+        q0, q1, q2 = perpendicular3(ua0, ua1, ua2)
+        ud0 += gamma_i * (gs * e0 + mug * q0)
+        ud1 += gamma_i * (gs * e1 + mug * q1)
+        ud2 += gamma_i * (gs * e2 + mug * q2)
+    u0 = w * ud0 + ua0 - kappa * v0  # (4.3)
+    u1 = w * ud1 + ua1 - kappa * v1
+    u2 = w * ud2 + ua2 - kappa * v2
+    return u0, u1, u2, nua, hg, ff, coinc
 
 
 @jit
-def _derivs(
-    t,
-    Xs,
-    Vs,
-    kind,
-    behs,
-    beh_slot,
-    BP,
-    SP,
-    TRJ,
-    ntrk,
-    trk_y,
-    gam,
-    n,
-    KX,
-    KV,
-    UA,
-    aux,
-    des,
-    ua,
-    tmp,
-    out,
-):
-    """Derivatives of every agent at (t, Xs, Vs) into KX, KV (N, n).
+def _hermite(x0, q0, x1, q1, H, s):
+    """Cubic Hermite through (x0, q0) at 0 and (x1, q1) at H, at fraction s in [0, 1]."""
+    s2 = s * s
+    s3 = s2 * s
+    return (
+        (2 * s3 - 3 * s2 + 1) * x0
+        + (s3 - 2 * s2 + s) * H * q0
+        + (-2 * s3 + 3 * s2) * x1
+        + (s3 - s2) * H * q1
+    )
 
-    ``aux`` (N, 4) receives ||ua||, h_gamma, ||xdd_d + kappa xd_d|| and the number of
-    coincidences of each strategy agent; ``UA`` (N, n) its ua.
+
+@jit
+def _position_at(j, s, X, KX, Xn, Qn, H, n, out3):
+    """Agent j's position at fraction s of the current step (its Hermite path) into out3."""
+    for c in range(n):
+        out3[c] = _hermite(X[j, c], KX[j, c], Xn[j, c], Qn[j, c], H, s)
+    for c in range(n, 3):
+        out3[c] = 0.0
+
+
+@jit
+def _log_sample(obs, n_obs, row9, t, i, j, T, d, seen, y3, dt):
+    row9[0] = t
+    row9[1] = i
+    row9[2] = j
+    row9[3] = T if T > 0.0 else dt
+    row9[4] = d
+    row9[5] = 1.0 if seen else 0.0
+    row9[6] = y3[0]
+    row9[7] = y3[1]
+    row9[8] = y3[2]
+    return _push(obs, n_obs, row9)
+
+
+@jit
+def _observe(
+    i,
+    tc,
+    t_next_step,
+    pos,
+    kind,
+    laws,
+    law_slot,
+    LP,
+    SP,
+    T_far,
+    scan_radius,
+    ntrk,
+    trk_j,
+    trk_next,
+    trk_y,
+    is_trk,
+    far_next,
+    obs,
+    n_obs,
+    scans,
+    n_scan,
+    row9,
+    row3,
+    y3,
+    dt,
+):
+    """Observer i's samples due at tc, (4.8)-(4.9); ``pos`` (N, 3) holds everyone at tc.
+
+    Returns the grown tables and their lengths.
     """
-    N = Xs.shape[0]
-    for i in range(N):
-        if kind[i] == KIND_STRATEGY:
-            nua, hg, ff, co = _strategy_deriv(
-                i, t, Xs, Vs, SP, TRJ, ntrk, trk_y, gam[i], n, des, ua, tmp, out
-            )
-            aux[i, 0] = nua
-            aux[i, 1] = hg
-            aux[i, 2] = ff
-            aux[i, 3] = co
-            for a in range(n):
-                UA[i, a] = ua[a]
+    N = pos.shape[0]
+    law = laws[law_slot[i]]
+    R_i = SP[i, SP_R]
+    held = SP[i, SP_HELD] > 0.5
+    rescan = far_next[i] <= tc + _EPS_T
+    k = 0
+    while k < ntrk[i]:
+        if trk_next[i, k] > tc + _EPS_T:
+            k += 1
+            continue
+        j = trk_j[i, k]
+        d = math.sqrt(
+            (pos[i, 0] - pos[j, 0]) ** 2
+            + (pos[i, 1] - pos[j, 1]) ** 2
+            + (pos[i, 2] - pos[j, 2]) ** 2
+        )
+        seen = d <= R_i
+        for c in range(3):
+            y3[c] = pos[j, c]
+        if seen or (held and d < scan_radius[i]):
+            T = law(min(d, R_i), seen, LP[i])
+            trk_next[i, k] = t_next_step if T <= 0.0 else tc + T
+            for c in range(3):
+                trk_y[i, k, c] = pos[j, c]
+            k += 1
         else:
-            eval_desired(TRJ[i], t, n, des)
-            behs[beh_slot[i]](t, i, Xs, Vs, des, BP[i], out)
-            aux[i, 0] = 0.0
-            aux[i, 1] = 0.0
-            aux[i, 2] = 0.0
-            aux[i, 3] = 0.0
-        for a in range(n):
-            KX[i, a] = out[a]
-            KV[i, a] = out[n + a]
+            T = T_far[i]
+            # out of range: its schedule ends and a far tick happens now
+            last = ntrk[i] - 1
+            trk_j[i, k] = trk_j[i, last]
+            trk_next[i, k] = trk_next[i, last]
+            for c in range(3):
+                trk_y[i, k, c] = trk_y[i, last, c]
+            ntrk[i] = last
+            is_trk[i, j] = 0
+            rescan = True
+        obs = _log_sample(obs, n_obs, row9, tc, i, j, T, d, seen, y3, dt)
+        n_obs += 1
+    if rescan:
+        for j in range(N):
+            if j == i or is_trk[i, j] == 1:
+                continue
+            d = math.sqrt(
+                (pos[i, 0] - pos[j, 0]) ** 2
+                + (pos[i, 1] - pos[j, 1]) ** 2
+                + (pos[i, 2] - pos[j, 2]) ** 2
+            )
+            if d < scan_radius[i] or d <= R_i:
+                seen = d <= R_i
+                T = law(min(d, R_i), seen, LP[i])
+                m = ntrk[i]
+                trk_j[i, m] = j
+                trk_next[i, m] = t_next_step if T <= 0.0 else tc + T
+                for c in range(3):
+                    trk_y[i, m, c] = pos[j, c]
+                    y3[c] = pos[j, c]
+                ntrk[i] = m + 1
+                is_trk[i, j] = 1
+                obs = _log_sample(obs, n_obs, row9, tc, i, j, T, d, seen, y3, dt)
+                n_obs += 1
+        far_next[i] = t_next_step if T_far[i] <= 0.0 else tc + T_far[i]
+        if ntrk[i] == N - 1:
+            far_next[i] = np.inf  # all tracked: no far tick until one is dropped
+        row3[0] = tc
+        row3[1] = i
+        row3[2] = T_far[i] if T_far[i] > 0.0 else dt
+        scans = _push(scans, n_scan, row3)
+        n_scan += 1
+    return obs, n_obs, scans, n_scan
+
+
+@jit
+def _next_event(i, far_next, trk_next, ntrk):
+    te = far_next[i]
+    for k in range(ntrk[i]):
+        if trk_next[i, k] < te:
+            te = trk_next[i, k]
+    return te
+
+
+@jit
+def _gamma_switch(i, tc, hg, nua, SP, gam, gev, n_gev, row4):
+    """(4.24): gamma = epsilon if h_gamma <= sigma and ||ua|| > 0, else 0; logs switches."""
+    new_g = SP[i, SP_EPSILON] if (hg <= SP[i, SP_SIGMA] and nua > 0.0) else 0.0
+    changed = new_g != gam[i]
+    if changed:
+        gam[i] = new_g
+        row4[0] = tc
+        row4[1] = i
+        row4[2] = hg
+        row4[3] = new_g
+        gev = _push(gev, n_gev, row4)
+        n_gev += 1
+    return gev, n_gev, changed
+
+
+@jit
+def _rk4_alone(i, tc, H, X, V, SP, TRJ, DC, ntrk, trk_y, gamma_i, n):
+    """One RK4 step of strategy agent i alone (its derivative needs nobody else's state)."""
+    x0 = X[i, 0]
+    x1 = X[i, 1]
+    x2 = X[i, 2] if n == 3 else 0.0
+    v0 = V[i, 0]
+    v1 = V[i, 1]
+    v2 = V[i, 2] if n == 3 else 0.0
+    a0, a1, a2, nua, hg, ff, co = _strategy(
+        i, tc, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, False
+    )
+    hh = 0.5 * H
+    b0, b1, b2, _, _, _, _ = _strategy(
+        i,
+        tc + hh,
+        x0 + hh * v0,
+        x1 + hh * v1,
+        x2 + hh * v2,
+        v0 + hh * a0,
+        v1 + hh * a1,
+        v2 + hh * a2,
+        SP,
+        TRJ,
+        DC,
+        ntrk,
+        trk_y,
+        gamma_i,
+        False,
+    )
+    c0, c1, c2, _, _, _, _ = _strategy(
+        i,
+        tc + hh,
+        x0 + hh * (v0 + hh * a0),
+        x1 + hh * (v1 + hh * a1),
+        x2 + hh * (v2 + hh * a2),
+        v0 + hh * b0,
+        v1 + hh * b1,
+        v2 + hh * b2,
+        SP,
+        TRJ,
+        DC,
+        ntrk,
+        trk_y,
+        gamma_i,
+        False,
+    )
+    # stage velocities: k1x = v, k2x = v + hh a, k3x = v + hh b, k4x = v + H c
+    e0, e1, e2, _, _, _, _ = _strategy(
+        i,
+        tc + H,
+        x0 + H * (v0 + hh * b0),
+        x1 + H * (v1 + hh * b1),
+        x2 + H * (v2 + hh * b2),
+        v0 + H * c0,
+        v1 + H * c1,
+        v2 + H * c2,
+        SP,
+        TRJ,
+        DC,
+        ntrk,
+        trk_y,
+        gamma_i,
+        False,
+    )
+    # x' = v: sum of stage velocities; v' = u
+    X[i, 0] = x0 + H / 6.0 * (v0 + 2.0 * (v0 + hh * a0) + 2.0 * (v0 + hh * b0) + (v0 + H * c0))
+    X[i, 1] = x1 + H / 6.0 * (v1 + 2.0 * (v1 + hh * a1) + 2.0 * (v1 + hh * b1) + (v1 + H * c1))
+    V[i, 0] = v0 + H / 6.0 * (a0 + 2.0 * b0 + 2.0 * c0 + e0)
+    V[i, 1] = v1 + H / 6.0 * (a1 + 2.0 * b1 + 2.0 * c1 + e1)
+    if n == 3:
+        X[i, 2] = x2 + H / 6.0 * (v2 + 2.0 * (v2 + hh * a2) + 2.0 * (v2 + hh * b2) + (v2 + H * c2))
+        V[i, 2] = v2 + H / 6.0 * (a2 + 2.0 * b2 + 2.0 * c2 + e2)
+    return nua, hg
 
 
 _RESULT_T = types.Tuple(
@@ -330,20 +564,20 @@ def simulate(
     V = V0.copy()
     Xs = np.empty_like(X)
     Vs = np.empty_like(V)
-    K1X = np.empty_like(X)
-    K1V = np.empty_like(X)
-    K2X = np.empty_like(X)
-    K2V = np.empty_like(X)
-    K3X = np.empty_like(X)
-    K3V = np.empty_like(X)
-    K4X = np.empty_like(X)
-    K4V = np.empty_like(X)
-    UA = np.zeros_like(X)
+    Xn = np.empty_like(X)
+    Vn = np.empty_like(V)
+    Qn = np.empty_like(X)  # velocity estimate at the step's end, for the Hermite paths
+    KX = np.empty((4, N, n))  # RK4 stage derivatives: velocities ...
+    KV = np.empty((4, N, n))  # ... and accelerations
+    K1X = KX[0]
+    K1V = KV[0]
+    K4X = KX[3]
+    DC = np.full((N, 10), np.nan)  # desired-state cache (t in column 9)
     aux = np.zeros((N, 4))
     des = np.empty(3 * n)
-    ua = np.empty(n)
-    tmp = np.empty(n)
     out = np.empty(2 * n)
+    pos = np.zeros((N, 3))
+    y3 = np.zeros(3)
     prevX = np.empty_like(X)
     prevQ = np.empty_like(X)
     p0 = np.empty(n)
@@ -356,33 +590,41 @@ def simulate(
     ntrk = np.zeros(N, dtype=np.int64)
     trk_j = np.full((N, cap), -1, dtype=np.int64)
     trk_next = np.zeros((N, cap))
-    trk_y = np.zeros((N, cap, n))
+    trk_y = np.zeros((N, cap, 3))
     is_trk = np.zeros((N, N), dtype=np.int64)
     far_next = np.full(N, np.inf)
     T_far = np.zeros(N)
     scan_radius = np.zeros(N)
+    n_strat = 0
     for i in range(N):
         if kind[i] == KIND_STRATEGY:
+            n_strat += 1
             T_far[i] = laws[law_slot[i]](LP[i, LP_R], False, LP[i])
             far_next[i] = SP[i, SP_DELAY]
             scan_radius[i] = SP[i, SP_R]
             if SP[i, SP_HELD] > 0.5:
                 scan_radius[i] = SP[i, SP_R] + SP[i, SP_ETA_X] * max(T_far[i], LP[i, LP_DT])
+    strat = np.empty(n_strat, dtype=np.int64)
+    m = 0
+    for i in range(N):
+        if kind[i] == KIND_STRATEGY:
+            strat[m] = i
+            m += 1
     gam = np.zeros(N)
 
-    obs = np.empty((64, 9))
+    obs = np.empty((64, OBS_COLS))
     n_obs = 0
-    scans = np.empty((64, 3))
+    scans = np.empty((64, SCAN_COLS))
     n_scan = 0
-    gev = np.empty((16, 4))
+    gev = np.empty((16, GAMMA_COLS))
     n_gev = 0
-    rev = np.empty((16, 5))
+    rev = np.empty((16, REGION_COLS))
     n_rev = 0
-    cev = np.empty((4, 3))
+    cev = np.empty((4, COINC_COLS))
     n_cev = 0
-    row9 = np.zeros(9)
-    row5 = np.zeros(5)
-    row4 = np.zeros(4)
+    row9 = np.zeros(OBS_COLS)
+    row5 = np.zeros(REGION_COLS)
+    row4 = np.zeros(GAMMA_COLS)
     row3 = np.zeros(3)
 
     pmin = np.empty((P, 2))
@@ -391,8 +633,6 @@ def simulate(
     for i in range(N):
         stats[i, AS_T_SPEED_EXCEED] = -1.0
         stats[i, AS_T_45_EXCEED] = -1.0
-
-    # initial pair distances and regions
     p = 0
     for a_ in range(N):
         for b_ in range(a_ + 1, N):
@@ -404,10 +644,7 @@ def simulate(
             pmin[p, 0] = d
             pmin[p, 1] = 0.0
             if pair_r[p] > 0.0:
-                if d < pair_r[p]:
-                    region[p] = 2
-                elif d <= pair_rbar[p]:
-                    region[p] = 1
+                region[p] = _region(d, pair_r[p], pair_rbar[p])
             p += 1
 
     status = STATUS_OK
@@ -415,160 +652,131 @@ def simulate(
     status_agent = -1
     n_rec = 0
     s = 0
-    tc = 0.0
-    have_prev = False
-    H_prev = 0.0
     while True:
-        t_step_end = (s + 1) * dt
-        at_boundary = abs(tc - s * dt) <= _EPS_T
-        # ---- observations due at tc (4.8), (4.9) ----
-        for i in range(N):
-            if kind[i] != KIND_STRATEGY:
-                continue
-            law = laws[law_slot[i]]
-            R_i = SP[i, SP_R]
-            held = SP[i, SP_HELD] > 0.5
-            rescan = far_next[i] <= tc + _EPS_T
-            k = 0
-            while k < ntrk[i]:
-                if trk_next[i, k] > tc + _EPS_T:
-                    k += 1
-                    continue
-                j = trk_j[i, k]
-                d2 = 0.0
+        tc = s * dt
+        t1 = (s + 1) * dt
+        # ---- samples due at the step's start, from the state itself (4.8), (4.9) ----
+        due = False
+        for m in range(n_strat):
+            i = strat[m]
+            if _next_event(i, far_next, trk_next, ntrk) <= tc + _EPS_T:
+                due = True
+                break
+        if due:
+            for j in range(N):
                 for c in range(n):
-                    dd = X[i, c] - X[j, c]
-                    d2 += dd * dd
-                d = math.sqrt(d2)
-                seen = d <= R_i
-                if seen or (held and d < scan_radius[i]):
-                    T = law(min(d, R_i), seen, LP[i])
-                    trk_next[i, k] = t_step_end if T <= 0.0 else tc + T
-                    for c in range(n):
-                        trk_y[i, k, c] = X[j, c]
-                    k += 1
-                else:
-                    T = T_far[i]
-                    # out of range: the schedule ends and a far tick happens now
-                    last = ntrk[i] - 1
-                    trk_j[i, k] = trk_j[i, last]
-                    trk_next[i, k] = trk_next[i, last]
-                    for c in range(n):
-                        trk_y[i, k, c] = trk_y[i, last, c]
-                    ntrk[i] = last
-                    is_trk[i, j] = 0
-                    rescan = True
-                row9[0] = tc
-                row9[1] = i
-                row9[2] = j
-                row9[3] = T if T > 0.0 else dt
-                row9[4] = d
-                row9[5] = 1.0 if seen else 0.0
-                for c in range(3):
-                    row9[6 + c] = X[j, c] if c < n else 0.0
-                obs = _push(obs, n_obs, row9)
-                n_obs += 1
-            if rescan:
-                for j in range(N):
-                    if j == i or is_trk[i, j] == 1:
-                        continue
-                    d2 = 0.0
-                    for c in range(n):
-                        dd = X[i, c] - X[j, c]
-                        d2 += dd * dd
-                    d = math.sqrt(d2)
-                    if d < scan_radius[i] or d <= R_i:
-                        seen = d <= R_i
-                        T = law(min(d, R_i), seen, LP[i])
-                        m = ntrk[i]
-                        trk_j[i, m] = j
-                        trk_next[i, m] = t_step_end if T <= 0.0 else tc + T
-                        for c in range(n):
-                            trk_y[i, m, c] = X[j, c]
-                        ntrk[i] = m + 1
-                        is_trk[i, j] = 1
-                        row9[0] = tc
-                        row9[1] = i
-                        row9[2] = j
-                        row9[3] = T if T > 0.0 else dt
-                        row9[4] = d
-                        row9[5] = 1.0 if seen else 0.0
-                        for c in range(3):
-                            row9[6 + c] = X[j, c] if c < n else 0.0
-                        obs = _push(obs, n_obs, row9)
-                        n_obs += 1
-                far_next[i] = t_step_end if T_far[i] <= 0.0 else tc + T_far[i]
-                if ntrk[i] == N - 1:
-                    far_next[i] = np.inf  # all tracked: no far tick until one is dropped
-                row3[0] = tc
-                row3[1] = i
-                row3[2] = T_far[i] if T_far[i] > 0.0 else dt
-                scans = _push(scans, n_scan, row3)
-                n_scan += 1
+                    pos[j, c] = X[j, c]
+            for m in range(n_strat):
+                i = strat[m]
+                if _next_event(i, far_next, trk_next, ntrk) <= tc + _EPS_T:
+                    obs, n_obs, scans, n_scan = _observe(
+                        i,
+                        tc,
+                        t1,
+                        pos,
+                        kind,
+                        laws,
+                        law_slot,
+                        LP,
+                        SP,
+                        T_far,
+                        scan_radius,
+                        ntrk,
+                        trk_j,
+                        trk_next,
+                        trk_y,
+                        is_trk,
+                        far_next,
+                        obs,
+                        n_obs,
+                        scans,
+                        n_scan,
+                        row9,
+                        row3,
+                        y3,
+                        dt,
+                    )
 
-        # ---- k1 at tc: derivatives, gamma switch (4.24), checks ----
-        _derivs(
-            tc,
-            X,
-            V,
-            kind,
-            behs,
-            beh_slot,
-            BP,
-            SP,
-            TRJ,
-            ntrk,
-            trk_y,
-            gam,
-            n,
-            K1X,
-            K1V,
-            UA,
-            aux,
-            des,
-            ua,
-            tmp,
-            out,
-        )
-        regate = False
+        # ---- k1 at tc, gamma switches (4.24), checks ----
         for i in range(N):
-            if kind[i] != KIND_STRATEGY or SP[i, SP_DEADLOCK] < 0.5:
-                continue
-            hg = aux[i, 1]
-            new_g = SP[i, SP_EPSILON] if (hg <= SP[i, SP_SIGMA] and aux[i, 0] > 0.0) else 0.0
-            if new_g != gam[i]:
-                gam[i] = new_g
-                regate = True
-                row4[0] = tc
-                row4[1] = i
-                row4[2] = hg
-                row4[3] = new_g
-                gev = _push(gev, n_gev, row4)
-                n_gev += 1
+            if kind[i] == KIND_STRATEGY:
+                z = X[i, 2] if n == 3 else 0.0
+                vz = V[i, 2] if n == 3 else 0.0
+                u0, u1, u2, nua, hg, ff, co = _strategy(
+                    i,
+                    tc,
+                    X[i, 0],
+                    X[i, 1],
+                    z,
+                    V[i, 0],
+                    V[i, 1],
+                    vz,
+                    SP,
+                    TRJ,
+                    DC,
+                    ntrk,
+                    trk_y,
+                    gam[i],
+                    True,
+                )
+                KX[0, i, 0] = V[i, 0]
+                KX[0, i, 1] = V[i, 1]
+                KV[0, i, 0] = u0
+                KV[0, i, 1] = u1
+                if n == 3:
+                    KX[0, i, 2] = vz
+                    KV[0, i, 2] = u2
+                aux[i, 0] = nua
+                aux[i, 1] = hg
+                aux[i, 2] = ff
+                aux[i, 3] = co
+            else:
+                # behaviour kernels are called here, in the top-level function: a
+                # first-class function called from a non-inlined helper costs ~50 ns more
+                _behaviour_desired(i, tc, TRJ, DC, n, des)
+                behs[beh_slot[i]](tc, i, X, V, des, BP[i], out)
+                for a in range(n):
+                    KX[0, i, a] = out[a]
+                    KV[0, i, a] = out[n + a]
+        regate = False
+        for m in range(n_strat):
+            i = strat[m]
+            if SP[i, SP_DEADLOCK] > 0.5:
+                gev, n_gev, ch = _gamma_switch(
+                    i, tc, aux[i, 1], aux[i, 0], SP, gam, gev, n_gev, row4
+                )
+                regate = regate or ch
         if regate:
-            _derivs(
-                tc,
-                X,
-                V,
-                kind,
-                behs,
-                beh_slot,
-                BP,
-                SP,
-                TRJ,
-                ntrk,
-                trk_y,
-                gam,
-                n,
-                K1X,
-                K1V,
-                UA,
-                aux,
-                des,
-                ua,
-                tmp,
-                out,
-            )
+            # gamma changes only strategy agents' derivatives
+            for m in range(n_strat):
+                i = strat[m]
+                z = X[i, 2] if n == 3 else 0.0
+                vz = V[i, 2] if n == 3 else 0.0
+                u0, u1, u2, nua, hg, ff, co = _strategy(
+                    i,
+                    tc,
+                    X[i, 0],
+                    X[i, 1],
+                    z,
+                    V[i, 0],
+                    V[i, 1],
+                    vz,
+                    SP,
+                    TRJ,
+                    DC,
+                    ntrk,
+                    trk_y,
+                    gam[i],
+                    True,
+                )
+                KV[0, i, 0] = u0
+                KV[0, i, 1] = u1
+                if n == 3:
+                    KV[0, i, 2] = u2
+                aux[i, 0] = nua
+                aux[i, 1] = hg
+                aux[i, 2] = ff
+                aux[i, 3] = co
         for i in range(N):
             if kind[i] == KIND_STRATEGY and aux[i, 3] > 0.0:
                 for k in range(ntrk[i]):
@@ -610,8 +818,8 @@ def simulate(
                 if aux[i, 2] > lim * (1.0 + 1e-9) + 1e-12 and stats[i, AS_T_45_EXCEED] < 0.0:
                     stats[i, AS_T_45_EXCEED] = tc
 
-        # ---- closest approach over the (sub)step that ended at tc ----
-        if have_prev:
+        # ---- closest approach over the step that ended at tc ----
+        if s > 0:
             p = 0
             for a_ in range(N):
                 for b_ in range(a_ + 1, N):
@@ -623,8 +831,8 @@ def simulate(
                         q1[c] = K1X[a_, c] - K1X[b_, c]
                         d2 += p1[c] * p1[c]
                     d_end = math.sqrt(d2)
-                    dm, sm = closest_approach(p0, q0, p1, q1, H_prev)
-                    tm = tc - H_prev + sm * H_prev
+                    dm, sm = closest_approach(p0, q0, p1, q1, dt)
+                    tm = tc - dt + sm * dt
                     if dm < pmin[p, 0]:
                         pmin[p, 0] = dm
                         pmin[p, 1] = tm
@@ -639,10 +847,9 @@ def simulate(
                             for c in range(n):
                                 d_start += p0[c] * p0[c]
                             d_start = math.sqrt(d_start)
-                            t_start = tc - H_prev
                             for lvl in range(old + 1, deepest + 1):
                                 thr = rb if lvl == 1 else rr
-                                row5[0] = _cross(t_start, d_start, tm, dm, thr)
+                                row5[0] = _cross(tc - dt, d_start, tm, dm, thr)
                                 row5[1] = a_
                                 row5[2] = b_
                                 row5[3] = lvl
@@ -661,8 +868,8 @@ def simulate(
                             region[p] = new_reg
                     p += 1
 
-        # ---- record at step boundaries ----
-        if at_boundary and (s % record_every == 0 or s == n_steps):
+        # ---- record ----
+        if s % record_every == 0 or s == n_steps:
             rec_t[n_rec] = tc
             for i in range(N):
                 for c in range(n):
@@ -671,133 +878,170 @@ def simulate(
                     rec_u[n_rec, i, c] = K1V[i, c]
                 rec_s[n_rec, i, 0] = aux[i, 0]
                 rec_s[n_rec, i, 1] = gam[i]
-                eval_desired(TRJ[i], tc, n, des)
-                e2 = 0.0
-                for c in range(n):
-                    e2 += (X[i, c] - des[c]) ** 2
+                q = desired3(TRJ[i], tc)
+                e2 = (X[i, 0] - q[0]) ** 2 + (X[i, 1] - q[1]) ** 2
+                if n == 3:
+                    e2 += (X[i, 2] - q[2]) ** 2
                 rec_s[n_rec, i, 2] = math.sqrt(e2)
             n_rec += 1
-        if at_boundary and s == n_steps:
+        if s == n_steps:
             break
 
-        # ---- next (sub)step: to the next sample instant or the step end ----
-        te = t_step_end
-        for i in range(N):
-            if kind[i] != KIND_STRATEGY:
-                continue
-            if far_next[i] < te:
-                te = far_next[i]
-            for k in range(ntrk[i]):
-                if trk_next[i, k] < te:
-                    te = trk_next[i, k]
-        if te - tc <= _EPS_T:
-            te = t_step_end
-        if t_step_end - te <= _EPS_T:
-            te = t_step_end
-        H = te - tc
+        # ---- pass 1: one RK4 step of everyone with the samples held at tc ----
+        H = dt
         for i in range(N):
             for c in range(n):
                 prevX[i, c] = X[i, c]
                 prevQ[i, c] = K1X[i, c]
-        # RK4
+        for st in range(1, 4):
+            hs = 0.5 * H if st < 3 else H
+            ts = tc + hs if st < 3 else t1  # t1 exactly: the next step's tc (desired cache)
+            for i in range(N):
+                for c in range(n):
+                    Xs[i, c] = X[i, c] + hs * KX[st - 1, i, c]
+                    Vs[i, c] = V[i, c] + hs * KV[st - 1, i, c]
+            for i in range(N):
+                if kind[i] == KIND_STRATEGY:
+                    z = Xs[i, 2] if n == 3 else 0.0
+                    vz = Vs[i, 2] if n == 3 else 0.0
+                    u0, u1, u2, nua, hg, ff, co = _strategy(
+                        i,
+                        ts,
+                        Xs[i, 0],
+                        Xs[i, 1],
+                        z,
+                        Vs[i, 0],
+                        Vs[i, 1],
+                        vz,
+                        SP,
+                        TRJ,
+                        DC,
+                        ntrk,
+                        trk_y,
+                        gam[i],
+                        False,
+                    )
+                    KX[st, i, 0] = Vs[i, 0]
+                    KX[st, i, 1] = Vs[i, 1]
+                    KV[st, i, 0] = u0
+                    KV[st, i, 1] = u1
+                    if n == 3:
+                        KX[st, i, 2] = vz
+                        KV[st, i, 2] = u2
+                else:
+                    # behaviour kernels are called here, in the top-level function: a
+                    # first-class function called from a non-inlined helper costs ~50 ns more
+                    _behaviour_desired(i, ts, TRJ, DC, n, des)
+                    behs[beh_slot[i]](ts, i, Xs, Vs, des, BP[i], out)
+                    for a in range(n):
+                        KX[st, i, a] = out[a]
+                        KV[st, i, a] = out[n + a]
         for i in range(N):
             for c in range(n):
-                Xs[i, c] = X[i, c] + 0.5 * H * K1X[i, c]
-                Vs[i, c] = V[i, c] + 0.5 * H * K1V[i, c]
-        _derivs(
-            tc + 0.5 * H,
-            Xs,
-            Vs,
-            kind,
-            behs,
-            beh_slot,
-            BP,
-            SP,
-            TRJ,
-            ntrk,
-            trk_y,
-            gam,
-            n,
-            K2X,
-            K2V,
-            UA,
-            aux,
-            des,
-            ua,
-            tmp,
-            out,
-        )
-        for i in range(N):
+                Xn[i, c] = X[i, c] + H / 6.0 * (
+                    KX[0, i, c] + 2.0 * KX[1, i, c] + 2.0 * KX[2, i, c] + KX[3, i, c]
+                )
+                Vn[i, c] = V[i, c] + H / 6.0 * (
+                    KV[0, i, c] + 2.0 * KV[1, i, c] + 2.0 * KV[2, i, c] + KV[3, i, c]
+                )
+                Qn[i, c] = Vn[i, c] if kind[i] == KIND_STRATEGY else K4X[i, c]
+
+        # ---- pass 2: strategy agents with sample instants inside the step, split there ----
+        for m in range(n_strat):
+            i = strat[m]
+            te = _next_event(i, far_next, trk_next, ntrk)
+            if not (te < t1 - _EPS_T):
+                continue
             for c in range(n):
-                Xs[i, c] = X[i, c] + 0.5 * H * K2X[i, c]
-                Vs[i, c] = V[i, c] + 0.5 * H * K2V[i, c]
-        _derivs(
-            tc + 0.5 * H,
-            Xs,
-            Vs,
-            kind,
-            behs,
-            beh_slot,
-            BP,
-            SP,
-            TRJ,
-            ntrk,
-            trk_y,
-            gam,
-            n,
-            K3X,
-            K3V,
-            UA,
-            aux,
-            des,
-            ua,
-            tmp,
-            out,
-        )
-        for i in range(N):
+                Xn[i, c] = X[i, c]
+                Vn[i, c] = V[i, c]
+            ts = tc
+            gi = gam[i]
+            while True:
+                te = min(_next_event(i, far_next, trk_next, ntrk), t1)
+                if t1 - te <= _EPS_T:
+                    te = t1
+                if te - ts > _EPS_T:
+                    _rk4_alone(i, ts, te - ts, Xn, Vn, SP, TRJ, DC, ntrk, trk_y, gi, n)
+                ts = te
+                if te >= t1:
+                    break
+                # everyone's position at te: i's own from its split path, the others' from
+                # their Hermite paths over the step
+                fr = (te - tc) / H
+                for j in range(N):
+                    if j == i:
+                        for c in range(n):
+                            pos[j, c] = Xn[i, c]
+                        for c in range(n, 3):
+                            pos[j, c] = 0.0
+                    else:
+                        _position_at(j, fr, X, K1X, Xn, Qn, H, n, y3)
+                        for c in range(3):
+                            pos[j, c] = y3[c]
+                obs, n_obs, scans, n_scan = _observe(
+                    i,
+                    te,
+                    t1,
+                    pos,
+                    kind,
+                    laws,
+                    law_slot,
+                    LP,
+                    SP,
+                    T_far,
+                    scan_radius,
+                    ntrk,
+                    trk_j,
+                    trk_next,
+                    trk_y,
+                    is_trk,
+                    far_next,
+                    obs,
+                    n_obs,
+                    scans,
+                    n_scan,
+                    row9,
+                    row3,
+                    y3,
+                    dt,
+                )
+                if SP[i, SP_DEADLOCK] > 0.5:
+                    z = Xn[i, 2] if n == 3 else 0.0
+                    vz = Vn[i, 2] if n == 3 else 0.0
+                    _, _, _, nua, hg, _, _ = _strategy(
+                        i,
+                        te,
+                        Xn[i, 0],
+                        Xn[i, 1],
+                        z,
+                        Vn[i, 0],
+                        Vn[i, 1],
+                        vz,
+                        SP,
+                        TRJ,
+                        DC,
+                        ntrk,
+                        trk_y,
+                        gam[i],
+                        True,
+                    )
+                    gev, n_gev, _ = _gamma_switch(i, te, hg, nua, SP, gam, gev, n_gev, row4)
+                    gi = gam[i]
             for c in range(n):
-                Xs[i, c] = X[i, c] + H * K3X[i, c]
-                Vs[i, c] = V[i, c] + H * K3V[i, c]
-        _derivs(
-            te,
-            Xs,
-            Vs,
-            kind,
-            behs,
-            beh_slot,
-            BP,
-            SP,
-            TRJ,
-            ntrk,
-            trk_y,
-            gam,
-            n,
-            K4X,
-            K4V,
-            UA,
-            aux,
-            des,
-            ua,
-            tmp,
-            out,
-        )
+                Qn[i, c] = Vn[i, c]
+
         bad = -1
         for i in range(N):
             for c in range(n):
-                X[i, c] += H / 6.0 * (K1X[i, c] + 2.0 * K2X[i, c] + 2.0 * K3X[i, c] + K4X[i, c])
-                V[i, c] += H / 6.0 * (K1V[i, c] + 2.0 * K2V[i, c] + 2.0 * K3V[i, c] + K4V[i, c])
+                X[i, c] = Xn[i, c]
+                V[i, c] = Vn[i, c]
                 if bad < 0 and not (math.isfinite(X[i, c]) and math.isfinite(V[i, c])):
                     bad = i
-        have_prev = True
-        H_prev = H
-        if te == t_step_end:
-            s += 1
-            tc = s * dt
-        else:
-            tc = te
+        s += 1
         if bad >= 0:
             status = STATUS_NONFINITE
-            status_t = tc
+            status_t = s * dt
             status_agent = bad
             break
 

@@ -29,6 +29,22 @@ def saturated_g(e, kappa_g, mu_g, out):
 
 
 @jit
+def perpendicular3(v0, v1, v2):
+    """The unit vector of :func:`perpendicular_unit` for (v0, v1, v2) as three scalars.
+
+    (0, 0, 0) when v = 0. With v2 = 0 (a 2D vector) it is the 2D rule (-v1, v0)/||v||.
+    """
+    nxy = math.sqrt(v0 * v0 + v1 * v1)
+    nv = math.sqrt(nxy * nxy + v2 * v2) if v2 != 0.0 else nxy
+    if nv == 0.0:
+        return 0.0, 0.0, 0.0
+    if nxy > 1e-9 * nv:
+        return -v1 / nxy, v0 / nxy, 0.0  # e_z x v
+    nyz = math.sqrt(v1 * v1 + v2 * v2)
+    return 0.0, -v2 / nyz, v1 / nyz  # e_x x v
+
+
+@jit
 def perpendicular_unit(v, out):
     """A unit vector perpendicular to v (n = 2 or 3) into ``out``; returns False if v = 0.
 
@@ -39,31 +55,10 @@ def perpendicular_unit(v, out):
     left turn as in 2D; only when v is vertical (|v_xy| <= 1e-9 ||v||) we take e_x x v.
     """
     n = v.shape[0]
-    if n == 2:
-        nv = math.sqrt(v[0] * v[0] + v[1] * v[1])
-        if nv == 0.0:
-            out[0] = 0.0
-            out[1] = 0.0
-            return False
-        out[0] = -v[1] / nv
-        out[1] = v[0] / nv
-        return True
-    nv = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    if nv == 0.0:
-        out[0] = 0.0
-        out[1] = 0.0
-        out[2] = 0.0
-        return False
-    nxy = math.sqrt(v[0] * v[0] + v[1] * v[1])
-    if nxy > 1e-9 * nv:
-        # e_z x v = (-v1, v0, 0)
-        out[0] = -v[1] / nxy
-        out[1] = v[0] / nxy
-        out[2] = 0.0
-    else:
-        # e_x x v = (0, -v2, v1)
-        nyz = math.sqrt(v[1] * v[1] + v[2] * v[2])
-        out[0] = 0.0
-        out[1] = -v[2] / nyz
-        out[2] = v[1] / nyz
-    return True
+    v2 = v[2] if n == 3 else 0.0
+    p0, p1, p2 = perpendicular3(v[0], v[1], v2)
+    out[0] = p0
+    out[1] = p1
+    if n == 3:
+        out[2] = p2
+    return not (p0 == 0.0 and p1 == 0.0 and p2 == 0.0)

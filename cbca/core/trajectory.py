@@ -25,70 +25,90 @@ SPLINE_KNOT = 7  # t, p(3), q(3)
 
 
 @jit
-def eval_desired(row, t, n, out):
-    """Write x_d, xdot_d, xddot_d (each n) at time t into ``out`` (3n,)."""
+def desired3(row, t):
+    """x_d, xdot_d, xddot_d at time t as nine scalars (3 components each; unused ones 0)."""
     kind = int(row[0])
     if kind == KIND_HARMONIC:
         K = int(row[1])
-        for a in range(n):
-            out[a] = row[2 + a] + row[5 + a] * t
-            out[n + a] = row[5 + a]
-            out[2 * n + a] = 0.0
+        p0 = row[2] + row[5] * t
+        p1 = row[3] + row[6] * t
+        p2 = row[4] + row[7] * t
+        v0 = row[5]
+        v1 = row[6]
+        v2 = row[7]
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
         for k in range(K):
             base = HARMONIC_HEAD + HARMONIC_TERM * k
             w = row[base]
             cw = math.cos(w * t)
             sw = math.sin(w * t)
-            for a in range(n):
-                ca = row[base + 1 + a]
-                sa = row[base + 4 + a]
-                out[a] += ca * cw + sa * sw
-                out[n + a] += w * (-ca * sw + sa * cw)
-                out[2 * n + a] += -w * w * (ca * cw + sa * sw)
-        return
+            c0 = row[base + 1] * cw + row[base + 4] * sw
+            c1 = row[base + 2] * cw + row[base + 5] * sw
+            c2 = row[base + 3] * cw + row[base + 6] * sw
+            p0 += c0
+            p1 += c1
+            p2 += c2
+            v0 += w * (-row[base + 1] * sw + row[base + 4] * cw)
+            v1 += w * (-row[base + 2] * sw + row[base + 5] * cw)
+            v2 += w * (-row[base + 3] * sw + row[base + 6] * cw)
+            a0 -= w * w * c0
+            a1 -= w * w * c1
+            a2 -= w * w * c2
+        return p0, p1, p2, v0, v1, v2, a0, a1, a2
     # Hermite spline
     M = int(row[1])
     first = SPLINE_HEAD
     last = SPLINE_HEAD + SPLINE_KNOT * (M - 1)
     if M == 1 or t <= row[first]:
-        for a in range(n):
-            out[a] = row[first + 1 + a]
-            out[n + a] = 0.0
-            out[2 * n + a] = 0.0
-        return
+        return row[first + 1], row[first + 2], row[first + 3], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     if t >= row[last]:
-        for a in range(n):
-            out[a] = row[last + 1 + a]
-            out[n + a] = 0.0
-            out[2 * n + a] = 0.0
-        return
+        return row[last + 1], row[last + 2], row[last + 3], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     j = 0
     while j < M - 2 and t >= row[SPLINE_HEAD + SPLINE_KNOT * (j + 1)]:
         j += 1
     b0 = SPLINE_HEAD + SPLINE_KNOT * j
     b1 = b0 + SPLINE_KNOT
-    t0 = row[b0]
-    hseg = row[b1] - t0
-    s = (t - t0) / hseg
+    hseg = row[b1] - row[b0]
+    s = (t - row[b0]) / hseg
     s2 = s * s
     s3 = s2 * s
     h00 = 2 * s3 - 3 * s2 + 1
-    h10 = s3 - 2 * s2 + s
+    h10 = (s3 - 2 * s2 + s) * hseg
     h01 = -2 * s3 + 3 * s2
-    h11 = s3 - s2
-    d00 = 6 * s2 - 6 * s
+    h11 = (s3 - s2) * hseg
+    d00 = (6 * s2 - 6 * s) / hseg
     d10 = 3 * s2 - 4 * s + 1
-    d01 = -6 * s2 + 6 * s
+    d01 = (-6 * s2 + 6 * s) / hseg
     d11 = 3 * s2 - 2 * s
-    e00 = 12 * s - 6
-    e10 = 6 * s - 4
-    e01 = -12 * s + 6
-    e11 = 6 * s - 2
-    for a in range(n):
-        p0 = row[b0 + 1 + a]
-        q0 = row[b0 + 4 + a] * hseg
-        p1 = row[b1 + 1 + a]
-        q1 = row[b1 + 4 + a] * hseg
-        out[a] = h00 * p0 + h10 * q0 + h01 * p1 + h11 * q1
-        out[n + a] = (d00 * p0 + d10 * q0 + d01 * p1 + d11 * q1) / hseg
-        out[2 * n + a] = (e00 * p0 + e10 * q0 + e01 * p1 + e11 * q1) / (hseg * hseg)
+    e00 = (12 * s - 6) / (hseg * hseg)
+    e10 = (6 * s - 4) / hseg
+    e01 = (-12 * s + 6) / (hseg * hseg)
+    e11 = (6 * s - 2) / hseg
+    P0 = h00 * row[b0 + 1] + h10 * row[b0 + 4] + h01 * row[b1 + 1] + h11 * row[b1 + 4]
+    P1 = h00 * row[b0 + 2] + h10 * row[b0 + 5] + h01 * row[b1 + 2] + h11 * row[b1 + 5]
+    P2 = h00 * row[b0 + 3] + h10 * row[b0 + 6] + h01 * row[b1 + 3] + h11 * row[b1 + 6]
+    V0 = d00 * row[b0 + 1] + d10 * row[b0 + 4] + d01 * row[b1 + 1] + d11 * row[b1 + 4]
+    V1 = d00 * row[b0 + 2] + d10 * row[b0 + 5] + d01 * row[b1 + 2] + d11 * row[b1 + 5]
+    V2 = d00 * row[b0 + 3] + d10 * row[b0 + 6] + d01 * row[b1 + 3] + d11 * row[b1 + 6]
+    A0 = e00 * row[b0 + 1] + e10 * row[b0 + 4] + e01 * row[b1 + 1] + e11 * row[b1 + 4]
+    A1 = e00 * row[b0 + 2] + e10 * row[b0 + 5] + e01 * row[b1 + 2] + e11 * row[b1 + 5]
+    A2 = e00 * row[b0 + 3] + e10 * row[b0 + 6] + e01 * row[b1 + 3] + e11 * row[b1 + 6]
+    return P0, P1, P2, V0, V1, V2, A0, A1, A2
+
+
+@jit
+def eval_desired(row, t, n, out):
+    """Write x_d, xdot_d, xddot_d (each n) at time t into ``out`` (3n,)."""
+    p0, p1, p2, v0, v1, v2, a0, a1, a2 = desired3(row, t)
+    out[0] = p0
+    out[1] = p1
+    out[n] = v0
+    out[n + 1] = v1
+    out[2 * n] = a0
+    out[2 * n + 1] = a1
+    if n == 3:
+        out[2] = p2
+        out[5] = v2
+        out[8] = a2

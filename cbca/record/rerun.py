@@ -10,7 +10,7 @@ are at their exact times.
 Entity tree (``<a>``, ``<b>``, ``<i>``, ``<j>`` are agent names)::
 
     scenario                              TextDocument (markdown): scenario, design, result
-    world                                 2D or 3D view
+    world                                 2D (mirrored so that y is up) or 3D view
       agents/<a>                          the agent: disc (2D) or sphere (3D), name, colour
       agents/<a>/trail                    its path so far (segments, shown up to the cursor)
       agents/<a>/velocity                 arrow: 1 s of motion at the current velocity
@@ -846,7 +846,7 @@ def _design_table(name: str, s) -> list[str]:
         "|---|---|---|---|",
     ]
     for attr, label, unit, meaning in _DESIGN:
-        out.append(f"| {label} | {_fmt(getattr(s, attr))} | {unit} | {meaning} |")
+        out.append(f"| {label} | {_fmt(getattr(s, attr))} | {unit} | {_md_escape(meaning)} |")
     if s.period:
         out.append(f"| period | {_fmt(s.period)} | s | fixed sampling period |")
     if s.deadlock:
@@ -1009,7 +1009,7 @@ def document(sc: _Scene) -> str:
         "",
         "- **World** (left): each agent is a disc (2D) or sphere (3D) in its colour, with its "
         "trail so far; its desired trajectory x_d is the faint line, and the faint dot is "
-        "x_d(t) now.",
+        "x_d(t) now. The 2D view shows y up (as the chapter's figures).",
         "- Around each avoiding agent: **red** circle Omega (radius r: the other agent must "
         "never be inside), **orange** W (r_bar), **yellow** h (4.6), **grey** D (detection "
         "radius R).",

@@ -1,0 +1,445 @@
+"""cbca sweep: specifications, sample generation, evaluation, executors, falsifier, CLI.
+
+The base scenario of most tests is scenarios/sweeps/pursuit-box.toml cut to 4 s: the 4.6.1
+vehicle's design (Section 4.6.1) meeting an obstacle that pursues it at eta_y (Section 4.4);
+its head-on encounter (README: the gap in (4.9)) is over by t = 1.5 s.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from cbca.cli import app
+from cbca.scenario import dumps, load, loads
+from cbca.sweep import engine
+from cbca.sweep.engine import (
+    LocalExecutor,
+    Plan,
+    Sample,
+    SweepOptions,
+    evaluate_sample,
+    make_plan,
+    run_plan,
+    run_sweep,
+)
+from cbca.sweep.falsify import falsify
+from cbca.sweep.spec import SpecError, parse_grid, parse_random, resolve
+
+ROOT = Path(__file__).resolve().parent.parent
+PURSUIT = ROOT / "scenarios" / "sweeps" / "pursuit-box.toml"
+T0 = "agents[0].strategy.T0"
+RHO = "agents[0].strategy.rho"
+LAW = "agents[0].strategy.sampling"
+POS = "agents[1].position"
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory) -> Path:
+    """The pursuit box cut to 4 s (every encounter of these tests is over by then)."""
+    raw = load(PURSUIT).raw
+    raw["duration"] = 4.0
+    p = tmp_path_factory.mktemp("base") / "box.toml"
+    p.write_text(dumps(raw), encoding="utf-8")
+    return p
+
+
+def plan_for(path: Path, grid=(), random=(), samples=None, seed=0, falsify=False) -> Plan:
+    return make_plan(
+        str(path),
+        SweepOptions(
+            grid=list(grid), random=list(random), samples=samples, seed=seed, falsify=falsify
+        ),
+    )
+
+
+def values(samples):
+    """What must agree between two runs of the same samples, bit for bit."""
+    return [
+        (
+            s.index,
+            s.values,
+            s.status,
+            s.error,
+            s.sampling,
+            s.chapter_conditions_hold,
+            s.guaranteed,
+            s.entered_omega,
+            s.min_distance,
+            s.min_distance_time,
+            s.r,
+            s.pair_min_distance,
+        )
+        for s in samples
+    ]
+
+
+# --- specifications ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("agents[0].strategy.T0", "expected KEY=START:STOP:COUNT"),
+        ("agents[0].strategy.T0=", "expected KEY=START:STOP:COUNT"),
+        ("agents[0].strategy.T0=0.25:2.0", "expected KEY=START:STOP:COUNT"),
+        ("agents[0].strategy.T0=a:2.0:8", "START must be a number"),
+        ("agents[0].strategy.T0=0.25:2.0:eight", "COUNT must be a whole number"),
+        ("agents[0].strategy.T0=0.25:2.0:0", "COUNT must be >= 1"),
+        ("agents[0].strategy.T0=0.25:2.0:1", "COUNT = 1 needs START = STOP"),
+        ("agents[0].strategy.T0=0.25:inf:3", "STOP must be finite"),
+        ("agents[0].strategy.T0=0.5,,1", "empty value"),
+    ],
+)
+def test_grid_spec_errors_name_the_option_and_the_fix(text, words):
+    with pytest.raises(SpecError) as e:
+        parse_grid(text)
+    assert str(e.value).startswith(f"--grid {text!r}")
+    assert words in str(e.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("agents[1].position", "expected KEY=LOW:HIGH"),
+        ("agents[1].position=1:2:3", "expected KEY=LOW:HIGH"),
+        ("agents[1].position=x:2", "LOW must be a number"),
+        ("agents[1].position=3:2", "LOW must be <= HIGH"),
+    ],
+)
+def test_random_spec_errors(text, words):
+    with pytest.raises(SpecError) as e:
+        parse_random(text)
+    assert str(e.value).startswith(f"--random {text!r}")
+    assert words in str(e.value)
+
+
+def test_grid_values_inclusive_and_listed():
+    g = parse_grid("agents[0].strategy.T0=0.25:2.0:8")  # the issue's example
+    assert (g.start, g.stop, g.count) == (0.25, 2.0, 8)
+    g = parse_grid("agents[0].strategy.sampling=chapter,corrected")
+    assert g.values == ("chapter", "corrected")
+    assert parse_grid("checks.omega=true,false").values == (True, False)
+
+
+@pytest.mark.parametrize(
+    ("grid", "random", "words"),
+    [
+        (["agents[0].strategy.T1=0.25:2:8"], [], "agents[0].strategy.T1: unknown key"),
+        (["agents[1].params.sped=1:2:3"], [], "agents[1].params.sped: unknown parameter"),
+        (["agents[7].position=0:1:2"], [], "agents has 2 entries"),
+        (["agents[0].strategy..T0=0:1:2"], [], "malformed key path"),
+        ([f"{LAW}=0:1:2"], [], "holds a str, not a number; list the values"),
+        ([], [f"{LAW}=0:1"], "holds a str, not a number"),
+        (["seed=0:1:3"], [], "seed is an integer"),
+        ([], ["seed=0:1.5"], "LOW and HIGH must be whole numbers"),
+        ([f"{T0}=0.25:0.5:2"], [f"{T0}=0.1:0.2"], "varied twice"),
+        ([], [f"{POS}=0:1", f"{POS}[1]=0:1"], "varied twice"),
+    ],
+)
+def test_key_paths_checked_against_the_scenario(grid, random, words):
+    raw = load(PURSUIT).raw
+    with pytest.raises(SpecError) as e:
+        resolve(raw, [parse_grid(g) for g in grid], [parse_random(r) for r in random])
+    assert words in str(e.value)
+
+
+def test_vectors_expand_per_component_and_integers_stay_integers():
+    raw = load(PURSUIT).raw
+    g, r = resolve(raw, [parse_grid("seed=0:4:3")], [parse_random(f"{POS}=-12:12")])
+    assert [a.key for a in g] == ["seed"] and g[0].values == (0, 2, 4)
+    assert all(type(v) is int for v in g[0].values)
+    assert [a.key for a in r] == [f"{POS}[0]", f"{POS}[1]"]
+    assert all((a.low, a.high) == (-12.0, 12.0) for a in r)
+    # a key the file leaves out (its default applies) can be varied too
+    g, _ = resolve(raw, [parse_grid("agents[0].strategy.first_sample=0:0.5:2")], [])
+    assert g[0].values == (0.0, 0.5)
+
+
+def test_option_errors(base):
+    with pytest.raises(SpecError, match="--falsify: give the box"):
+        plan_for(base, grid=[f"{T0}=0.25:0.5:2"], falsify=True)
+    with pytest.raises(SpecError, match="--samples: counts random draws"):
+        plan_for(base, grid=[f"{T0}=0.25:0.5:2"], samples=5)
+    with pytest.raises(SpecError, match="nothing to vary"):
+        plan_for(base)
+    with pytest.raises(SpecError, match="--stop-on-violation: only with --falsify"):
+        make_plan(str(base), SweepOptions(random=[f"{POS}=0:1"], stop_on_violation=True))
+
+
+# --- generation -------------------------------------------------------------------------------
+
+
+def test_grid_is_a_product_in_order(base):
+    p = plan_for(base, grid=[f"{T0}=0.25:2.0:8", f"{LAW}=chapter,corrected"])
+    pts = p.points()
+    assert len(pts) == 16
+    assert pts[0] == (0.25, "chapter") and pts[1] == (0.25, "corrected")
+    assert [v for v, _ in pts[::2]] == [0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0]
+
+
+def test_random_draws_are_deterministic_from_the_seed(base):
+    spec = dict(random=[f"{POS}=-12:12", "agents[1].params.speed=0:2"], samples=50)
+    a = plan_for(base, seed=1, **spec).points()
+    b = plan_for(base, seed=1, **spec).points()
+    c = plan_for(base, seed=2, **spec).points()
+    assert a == b  # bit for bit
+    assert a != c
+    assert all(-12 <= x < 12 and -12 <= y < 12 and 0 <= v < 2 for x, y, v in a)
+    # grid points share the same draws (common random numbers)
+    g = plan_for(base, grid=[f"{LAW}=chapter,corrected"], seed=1, **spec).points()
+    assert [p[1:] for p in g[:50]] == [p[1:] for p in g[50:]] == a
+
+
+def test_integer_draws_cover_both_ends(base):
+    pts = plan_for(base, random=["seed=0:2"], samples=200, seed=3).points()
+    assert {p[0] for p in pts} == {0, 1, 2}
+    assert all(type(p[0]) is int for p in pts)
+
+
+# --- evaluation -------------------------------------------------------------------------------
+
+
+def test_a_small_local_sweep(base, tmp_path):
+    p = plan_for(base, grid=[f"{LAW}=chapter,corrected"], random=[f"{POS}=-12:12"], samples=4)
+    with LocalExecutor(1) as ex:
+        one = run_plan(p, ex)
+    with LocalExecutor(2) as ex:
+        two = run_plan(p, ex)
+    assert values(one) == values(two)
+    assert [s.index for s in one] == list(range(8))
+    for s in one:
+        if s.ok:
+            assert s.sampling == s.values[0]
+            assert s.pairs == ["x-y"] and s.pair_min_distance == [s.min_distance]
+            assert math.isclose(s.margin, s.min_distance - s.r)
+            assert s.guaranteed is False or s.sampling == "corrected"  # (4.9) never is
+    path = engine.write_table(tmp_path / "t.csv", p.keys, one)
+    rows = list(csv.DictReader(path.open()))
+    assert len(rows) == 8
+    assert list(rows[0])[:4] == ["index", LAW, f"{POS}[0]", f"{POS}[1]"]
+    for col in ("chapter_conditions_hold", "guaranteed", "entered_omega", "min_distance[x-y]"):
+        assert col in rows[0]
+    assert float(rows[0][f"{POS}[0]"]) == one[0].values[1]  # repr round-trips
+
+
+def test_a_sample_that_is_invalid_is_reported_and_the_others_run(base):
+    p = plan_for(base, grid=[f"{RHO}=0.8,1.5,0.7"])
+    with LocalExecutor(2) as ex:
+        out = run_plan(p, ex)
+    assert [s.status for s in out] == ["ok", "invalid", "ok"]
+    bad = out[1]
+    assert bad.values == (1.5,)
+    assert bad.error.startswith(f"{RHO}: must be in (0, 1)")
+    assert "rho = 1.5" in engine.sample_line(p.keys, bad)
+    assert engine.exit_code_of(out) == 0
+
+
+def test_a_sample_that_raises_is_reported_and_the_others_run(base, monkeypatch):
+    import cbca.api
+
+    real = cbca.api.simulate
+
+    def flaky(agents, duration, dt, **kw):
+        if agents[1].position[0] > 0:
+            raise RuntimeError("boom")
+        return real(agents, duration, dt, **kw)
+
+    monkeypatch.setattr(cbca.api, "simulate", flaky)
+    p = plan_for(base, grid=[f"{POS}[0]=-8,8"])
+    with LocalExecutor(1) as ex:
+        out = run_plan(p, ex)
+    assert [s.status for s in out] == ["ok", "error"]
+    assert out[1].values == (8.0,) and out[1].error.startswith("RuntimeError: boom")
+    assert engine.exit_code_of(out) == 3
+
+
+def test_design_optimal_recomputes_r_per_sample(base):
+    raw = load(base).raw
+    s = raw["agents"][0]["strategy"]
+    del s["r"], s["theta"]
+    s["design"] = "optimal"
+    keys = [T0]
+    a = evaluate_sample(raw, keys, 0, (0.25,))
+    b = evaluate_sample(raw, keys, 1, (0.5,))
+    assert a.ok and b.ok and a.design == "optimal"
+    assert a.r != b.r  # (4.23): the optimum depends on T0
+    p = Plan("x.toml", raw, [], [])
+    assert "recomputed per sample" in engine.design_lines(p)[0]
+    assert "as the file gives them" in engine.design_lines(plan_for(base, grid=[f"{T0}=0.5"]))[0]
+
+
+def test_worst_sample_file_reproduces_its_min_distance(base, tmp_path):
+    from cbca.api import simulate
+
+    res = run_sweep(
+        str(base),
+        SweepOptions(random=[f"{POS}=4:12"], samples=6, seed=5, out_dir=str(tmp_path), jobs=1),
+    )
+    w = engine.worst(res.samples)
+    assert res.worst == tmp_path / "worst.toml" and (tmp_path / "worst.rrd").is_file()
+    scn = load(res.worst)
+    again = simulate(scn.agents, scn.duration, scn.dt)
+    assert again.closest_pair.min_distance == w.min_distance
+    assert f"sample #{w.index}" in scn.description
+    assert not res.notes  # cbca run reproduced it too
+    assert (tmp_path / "samples.csv").is_file() and (tmp_path / "summary.json").is_file()
+
+
+def test_dask_local_cluster_equals_the_local_run(base):
+    distributed = pytest.importorskip("distributed")
+    p = plan_for(base, grid=[f"{LAW}=chapter,corrected"], random=[f"{POS}=-12:12"], samples=5)
+    with LocalExecutor(2) as ex:
+        local = run_plan(p, ex)
+    with engine.DaskExecutor("local", jobs=2) as ex:
+        assert isinstance(ex.client, distributed.Client)
+        assert ex.workers == 2
+        dask = run_plan(p, ex)
+    assert values(dask) == values(local)
+
+
+def test_bad_scheduler_address_is_bad_input():
+    with pytest.raises(engine.SchedulerError, match="give tcp://HOST:PORT"):
+        engine.make_executor("localhost:8786", 1)
+
+
+# --- falsifier --------------------------------------------------------------------------------
+
+
+def test_falsifier_finds_the_chapter_gap_and_nothing_under_the_corrected_law(base):
+    p = plan_for(
+        base, grid=[f"{LAW}=chapter,corrected"], random=[f"{POS}=-12:12"], seed=1, falsify=True
+    )
+    with LocalExecutor(2) as ex:
+        chapter, corrected = falsify(p, ex, budget=40, restarts=3)
+    # (4.9): an entry into Omega with every condition of Theorem 4.2 holding (README's gap)
+    v = chapter.violation
+    assert v is not None and v.chapter_conditions_hold and not v.guaranteed
+    assert chapter.best.entered_omega
+    # corrected law: the best it finds where the conditions hold stays out, and is guaranteed
+    assert corrected.best.chapter_conditions_hold and corrected.best.guaranteed
+    assert not corrected.best.entered_omega
+    assert not any(s.guaranteed_violation for s in corrected.samples)
+    idx = [s.index for s in chapter.samples + corrected.samples]
+    assert len(set(idx)) == len(idx)
+
+
+def test_falsifier_stops_on_violation(base):
+    p = plan_for(base, grid=[f"{LAW}=chapter"], random=[f"{POS}=-12:12"], seed=1, falsify=True)
+    with LocalExecutor(1) as ex:
+        (f,) = falsify(p, ex, budget=60, stop_on_violation=True)
+    assert f.stopped and f.violation is not None
+    assert f.evaluations < 60
+
+
+# --- CLI --------------------------------------------------------------------------------------
+
+runner = CliRunner()
+
+
+def cli(*args):
+    return runner.invoke(app, ["sweep", *map(str, args)])
+
+
+def test_cli_sweep_runs_and_writes_everything(base, tmp_path):
+    png = tmp_path / "p.png"
+    r = cli(base, "--grid", f"{LAW}=chapter,corrected", "--out", tmp_path / "o", "--plot", png,
+            "--jobs", "1", "--no-record")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert "chapter's conditions hold in" in r.output
+    assert "Omega entered by 0 of the guaranteed" in r.output
+    assert "closest approach" in r.output
+    assert png.stat().st_size > 1000
+    assert (tmp_path / "o" / "worst.toml").is_file()
+    assert not (tmp_path / "o" / "worst.rrd").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--grid", "agents[0].strategy.T0"], "--grid 'agents[0].strategy.T0': expected"),
+        (["--grid", "agents[0].strategy.T1=0.25:2:8"], "agents[0].strategy.T1: unknown key"),
+        (["--random", f"{POS}=0:1", "--scheduler", "nowhere"], "--scheduler 'nowhere'"),
+    ],
+)
+def test_cli_bad_input_exits_2_with_one_line(base, tmp_path, args, words):
+    r = cli(base, *args, "--out", tmp_path)
+    assert r.exit_code == 2, r.output
+    assert words in r.output
+    assert "Traceback" not in r.output
+
+
+def test_cli_invalid_scenario_exits_2(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(PURSUIT.read_text().replace("rho = 0.8", "rho = 1.8"))
+    r = cli(bad, "--grid", f"{T0}=0.5", "--out", tmp_path)
+    assert r.exit_code == 2
+    assert "agents[0].strategy.rho" in r.output
+    r = cli(tmp_path / "missing.toml", "--grid", f"{T0}=0.5")
+    assert r.exit_code == 2 and "no such file" in r.output
+
+
+def test_cli_guaranteed_violation_is_loud_and_exits_1(base, tmp_path, monkeypatch):
+    real = engine.evaluate_sample
+
+    def forged(raw, keys, index, values, file="<sweep>"):
+        s = real(raw, keys, index, values, file)
+        if index == 1:  # pretend the theorem failed on a guaranteed run
+            s.guaranteed, s.entered_omega = True, True
+            s.margin, s.min_distance = -0.5, s.r - 0.5
+        return s
+
+    monkeypatch.setattr(engine, "evaluate_sample", forged)
+    r = cli(base, "--grid", f"{LAW}=corrected,chapter", "--out", tmp_path, "--jobs", "1",
+            "--no-record")  # fmt: skip
+    assert r.exit_code == 1, r.output
+    assert "VIOLATION OF THE GUARANTEE: 1 guaranteed sample entered Omega" in r.output
+    assert f"sample #1: {LAW} = chapter" in r.output
+    assert "worst sample (violation of the guarantee)" in r.output
+
+
+def test_cli_bug_exits_3(base, tmp_path, monkeypatch):
+    def broken(*a, **k):
+        raise ZeroDivisionError("oops")
+
+    monkeypatch.setattr(engine, "summarise", broken)
+    r = cli(base, "--grid", f"{T0}=0.5", "--out", tmp_path, "--jobs", "1")
+    assert r.exit_code == 3
+    assert "internal error: ZeroDivisionError: oops" in r.output
+
+
+def test_plot_without_matplotlib_says_how_to_install(base, tmp_path, monkeypatch):
+    import sys
+
+    for m in list(sys.modules):
+        if m == "matplotlib" or m.startswith("matplotlib."):
+            monkeypatch.delitem(sys.modules, m)
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
+    r = cli(base, "--grid", f"{T0}=0.5", "--plot", tmp_path / "p.png", "--out", tmp_path)
+    assert r.exit_code == 2
+    assert "pip install 'cbca[plot]'" in r.output
+
+
+def test_plot_of_two_numeric_axes(base, tmp_path):
+    from cbca.sweep.plot import plot_sweep
+
+    p = plan_for(base, random=[f"{POS}=-12:12"], samples=6, seed=2)
+    with LocalExecutor(1) as ex:
+        out = run_plan(p, ex)
+    png = plot_sweep(p, out, tmp_path / "map.png")
+    assert png.stat().st_size > 1000
+
+
+def test_sample_dataclass_flags():
+    s = Sample(0, (1.0,), entered_omega=True, guaranteed=True)
+    assert s.violation and s.guaranteed_violation
+    assert not Sample(0, (), status="invalid", entered_omega=True).violation
+
+
+def test_loads_of_dumps_keeps_the_values(base):
+    raw = engine.apply(load(base).raw, [f"{POS}[0]"], [0.1 + 0.2])
+    assert loads(dumps(raw)).agents[1].position[0] == 0.1 + 0.2
