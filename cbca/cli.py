@@ -372,7 +372,7 @@ def behaviours() -> None:
     from cbca.behaviours.registry import default_registry, format_listing
 
     reg = default_registry()
-    typer.echo(format_listing(reg))
+    typer.echo(format_listing(reg), nl=False)  # the listing ends with its newline
 
 
 @app.command()

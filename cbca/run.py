@@ -233,7 +233,11 @@ def run_file(path: str, options: RunOptions | None = None) -> Outcome:
         from cbca.api import simulate
 
         rate = options.record_rate or scn.record_rate
-        record_every = max(1, int(round(1.0 / (rate * scn.dt))))
+        # steps per record, at most the whole run: rate * dt may underflow to 0 or its
+        # inverse overflow for extreme (valid) values
+        per_step = rate * scn.dt
+        steps = 1.0 / per_step if per_step > 0.0 else math.inf
+        record_every = max(1, int(round(min(steps, scn.n_steps))))
         try:
             res = simulate(scn.agents, scn.duration, scn.dt, record_every=record_every)
         except SimulationError as e:
@@ -243,10 +247,15 @@ def run_file(path: str, options: RunOptions | None = None) -> Outcome:
         checks, met, report = evaluate(scn, res)
         out.passed = met
         out.report = report
-        if options.record:
+        if options.record or options.spawn or options.connect:
             from cbca.record import RunInfo, make_recorder
 
-            rec = make_recorder(options.out_dir, spawn=options.spawn, connect=options.connect)
+            rec = make_recorder(
+                options.out_dir,
+                spawn=options.spawn,
+                connect=options.connect,
+                enabled=options.record,
+            )
             info = RunInfo(
                 name=scn.name,
                 description=scn.description,
@@ -255,7 +264,13 @@ def run_file(path: str, options: RunOptions | None = None) -> Outcome:
                 agents=scn.agents,
                 summary=report,
             )
-            p = rec.record(info, res)
+            try:
+                p = rec.record(info, res)
+            except OSError as e:
+                # the run's results stand; the recording could not be written or streamed
+                out.status = "crashed"
+                out.message = f"{path}: recording failed: {e}"
+                return out
             out.recording = str(p) if p else None
             report["recording"] = out.recording
         return out

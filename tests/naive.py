@@ -379,25 +379,37 @@ def _strategy_deriv(s, c, x, v, t, held, gamma, desired):
 def naive_simulate(agents, duration, dt):
     """Simulate ``agents`` (a list of cbca.api.Agent) for ``duration`` s with step ``dt``.
 
-    The same discretisation as the core (cbca/core/simulate.py), written out plainly:
+    The same discretisation as the core (cbca/core/simulate.py), written out plainly. Each
+    step [tc, t1], tc = s dt, t1 = (s + 1) dt, goes:
 
-    * classic RK4 with fixed step dt; a step is split at every sample instant that falls
-      inside it, and the sample is taken from the state there;
-    * each strategy agent holds one sample y_k per other agent it tracks (zero-order hold,
-      (4.8)); it samples the agents it does not track at far ticks, spaced by the law's
-      far-field period T(R) and starting at ``first_sample``; a far tick that finds an agent
-      in range starts a tracked schedule with the law's T_k; a tracked sample that finds it
-      out of range ends the schedule and makes a far tick at once; while it tracks every
-      other agent it has no far ticks (nobody to scan); "in range" is d <= R,
-      or d < R + eta_x max(T(R), dt) with ``beyond_R = "held"``;
-    * gamma of (4.24) is decided from the state at the start of every (sub)step and held
-      over it: epsilon if h_gamma <= sigma and ||ua|| > 0, else 0.
+    1. Samples due at tc (within 1e-12 s) are taken from the state itself. Each strategy
+       agent holds one sample y_k per other agent it tracks (zero-order hold, (4.8)), with
+       the law's T_k (4.9); it samples the agents it does not track at far ticks, spaced by
+       the law's far-field period T(R) and starting at ``first_sample``; a far tick that
+       finds an agent in range starts a tracked schedule; a tracked sample that finds it out
+       of range ends the schedule and makes a far tick at once; while it tracks every other
+       agent it has no far ticks; "in range" is d <= R, or d < R + eta_x max(T(R), dt) with
+       ``beyond_R = "held"``. A law period <= 0 (continuous) means "again at t1".
+    2. gamma of (4.24) from the state at tc: epsilon if h_gamma <= sigma and ||ua|| > 0,
+       else 0.
+    3. Pass 1: one classic RK4 step of every agent over [tc, t1] with the samples and gamma
+       held at their tc values; behaviour agents see everyone's stage states.
+    4. Pass 2: each strategy agent i, in index order, with a sample instant strictly inside
+       (tc, t1 - 1e-12) redoes its step alone from its tc state, as RK4 sub-steps split at
+       its own instants. At each interior instant te it samples with everyone's positions at
+       te: its own from its split path, every other agent j's from the cubic Hermite through
+       (X_j(tc), xdot_j(tc)) and (Xn_j, Qn_j) at fraction (te - tc)/dt, where Xn_j is j's
+       end-of-step state as it stands then (pass 1, or pass 2 if j < i was redone already)
+       and Qn_j is Vn_j for strategy agents, the pass-1 stage-4 velocity for behaviour
+       agents (a redone agent's Qn becomes its new Vn). Then gamma is decided again for i
+       from its state at te (and the samples just taken) and held over its next sub-step.
+    5. Instants within 1e-12 s of t1 are handled at the start of the next step.
 
     Returns a SimpleNamespace with ``times`` (M,), ``positions``, ``velocities`` (M, N, n)
     at every step boundary (``velocities`` is xdot there), ``observations`` (rows t,
     observer, observed, T_k, distance, seen), ``far_ticks`` (t, observer, T(R)),
-    ``gamma_switches`` (t, agent, h_gamma, gamma) and ``min_distance`` (N, N) over the
-    (sub)step boundaries.
+    ``gamma_switches`` (t, agent, h_gamma, gamma) and ``min_distance`` (N, N) over the step
+    boundaries.
     """
     eps_t = 1e-12  # two instants closer than this are the same instant
     N = len(agents)
@@ -409,15 +421,15 @@ def naive_simulate(agents, duration, dt):
     desired = [naive_desired(a.desired.row(n), n) for a in agents]
     strat = [a.strategy if a.runs_strategy else None for a in agents]
     design = [_design(s) if s is not None else None for s in strat]
+    observers = [i for i in range(N) if strat[i] is not None]
 
     # observation schedules of each strategy agent
     tracked = [[] for _ in range(N)]  # entries [j, next instant, held sample y_k]
     far_next = [math.inf] * N
     T_far = [0.0] * N
     radius = [0.0] * N
-    for i, s in enumerate(strat):
-        if s is None:
-            continue
+    for i in observers:
+        s = strat[i]
         T_far[i] = naive_law(s, s.R, dt)
         far_next[i] = s.first_sample
         radius[i] = s.R
@@ -429,110 +441,146 @@ def naive_simulate(agents, duration, dt):
     times, positions, velocities = [], [], []
     dmin = np.full((N, N), np.inf)
 
-    def derivatives(t, X, V, gam):
+    def next_instant(i):
+        """Observer i's next sample instant (tracked or far)."""
+        return min([far_next[i]] + [e[1] for e in tracked[i]])
+
+    def observe(i, t, P, t1):
+        """Observer i's samples due at t, (4.8)-(4.9); P (N, n) holds everyone at t."""
+        s = strat[i]
+        far_due = far_next[i] <= t + eps_t
+        keep = []
+        for entry in tracked[i]:
+            j = entry[0]
+            if entry[1] > t + eps_t:
+                keep.append(entry)
+                continue
+            d = float(np.linalg.norm(P[i] - P[j]))
+            seen = d <= s.R
+            if seen or d < radius[i]:
+                T = naive_law(s, d, dt)
+                entry[1] = t1 if T <= 0.0 else t + T
+                entry[2] = P[j].copy()
+                keep.append(entry)
+            else:
+                T = T_far[i]  # out of range: the schedule ends, a far tick now
+                far_due = True
+            observations.append((t, i, j, T if T > 0.0 else dt, d, float(seen)))
+        tracked[i] = keep
+        if far_due:
+            have = {e[0] for e in tracked[i]}
+            for j in range(N):
+                if j == i or j in have:
+                    continue
+                d = float(np.linalg.norm(P[i] - P[j]))
+                if d <= s.R or d < radius[i]:
+                    T = naive_law(s, d, dt)
+                    nxt = t1 if T <= 0.0 else t + T
+                    tracked[i].append([j, nxt, P[j].copy()])
+                    observations.append((t, i, j, T if T > 0.0 else dt, d, float(d <= s.R)))
+            far_next[i] = t1 if T_far[i] <= 0.0 else t + T_far[i]
+            if len(tracked[i]) == N - 1:
+                far_next[i] = math.inf  # nobody left to scan until a schedule ends
+            far_ticks.append((t, i, T_far[i] if T_far[i] > 0.0 else dt))
+
+    def decide_gamma(i, t, x, v):
+        """(4.24) for strategy agent i at state (x, v) and time t; logs a switch."""
+        s = strat[i]
+        if not s.deadlock:
+            return
+        held = [e[2] for e in tracked[i]]
+        _, nua, _, _, hg = _strategy_terms(s, design[i], x, v, t, held, desired[i])
+        new = s.epsilon if (hg <= s.sigma and nua > 0.0) else 0.0
+        if new != gamma[i]:
+            gamma[i] = new
+            gamma_switches.append((t, i, hg, new))
+
+    def strategy_deriv(i, t, x, v):
+        held = [e[2] for e in tracked[i]]
+        return _strategy_deriv(strat[i], design[i], x, v, t, held, gamma[i], desired[i])
+
+    def derivatives(t, X, V):
+        """Everyone's (xdot, vdot) at the (stage) state (X, V) and time t."""
         KX = np.zeros_like(X)
         KV = np.zeros_like(V)
         for i in range(N):
             if strat[i] is not None:
-                held = [e[2] for e in tracked[i]]
-                KX[i], KV[i] = _strategy_deriv(
-                    strat[i], design[i], X[i], V[i], t, held, gam[i], desired[i]
-                )
+                KX[i], KV[i] = strategy_deriv(i, t, X[i], V[i])
             else:
                 KX[i], KV[i] = _behaviour_deriv(agents[i], i, names, t, X, V, desired[i])
         return KX, KV
 
-    s_idx = 0
-    t = 0.0
-    while True:
-        step_end = (s_idx + 1) * dt
-        at_boundary = abs(t - s_idx * dt) <= eps_t
+    def rk4_alone(i, t, H, x, v):
+        """One RK4 step of strategy agent i alone, over [t, t + H]."""
+        k1x, k1v = strategy_deriv(i, t, x, v)
+        k2x, k2v = strategy_deriv(i, t + H / 2, x + H / 2 * k1x, v + H / 2 * k1v)
+        k3x, k3v = strategy_deriv(i, t + H / 2, x + H / 2 * k2x, v + H / 2 * k2v)
+        k4x, k4v = strategy_deriv(i, t + H, x + H * k3x, v + H * k3v)
+        x = x + H / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
+        v = v + H / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        return x, v
 
-        # observations due at t, (4.8)-(4.9)
-        for i in range(N):
-            s = strat[i]
-            if s is None:
-                continue
-            far_due = far_next[i] <= t + eps_t
-            keep = []
-            for entry in tracked[i]:
-                j = entry[0]
-                if entry[1] > t + eps_t:
-                    keep.append(entry)
-                    continue
-                d = float(np.linalg.norm(X[i] - X[j]))
-                seen = d <= s.R
-                if seen or d < radius[i]:
-                    T = naive_law(s, d, dt)
-                    entry[1] = step_end if T <= 0.0 else t + T
-                    entry[2] = X[j].copy()
-                    keep.append(entry)
-                else:
-                    T = T_far[i]  # out of range: the schedule ends, a far tick now
-                    far_due = True
-                observations.append((t, i, j, T if T > 0.0 else dt, d, float(seen)))
-            tracked[i] = keep
-            if far_due:
-                have = {e[0] for e in tracked[i]}
-                for j in range(N):
-                    if j == i or j in have:
-                        continue
-                    d = float(np.linalg.norm(X[i] - X[j]))
-                    if d <= s.R or d < radius[i]:
-                        T = naive_law(s, d, dt)
-                        nxt = step_end if T <= 0.0 else t + T
-                        tracked[i].append([j, nxt, X[j].copy()])
-                        observations.append((t, i, j, T if T > 0.0 else dt, d, float(d <= s.R)))
-                far_next[i] = step_end if T_far[i] <= 0.0 else t + T_far[i]
-                if len(tracked[i]) == N - 1:
-                    far_next[i] = math.inf  # nobody left to scan until a schedule ends
-                far_ticks.append((t, i, T_far[i] if T_far[i] > 0.0 else dt))
+    for s_idx in range(n_steps + 1):
+        tc = s_idx * dt
+        t1 = (s_idx + 1) * dt
 
-        # gamma of (4.24), from the state at t, held over the (sub)step
-        for i in range(N):
-            s = strat[i]
-            if s is None or not s.deadlock:
-                continue
-            held = [e[2] for e in tracked[i]]
-            _, nua, _, _, hg = _strategy_terms(s, design[i], X[i], V[i], t, held, desired[i])
-            new = s.epsilon if (hg <= s.sigma and nua > 0.0) else 0.0
-            if new != gamma[i]:
-                gamma[i] = new
-                gamma_switches.append((t, i, hg, new))
+        # 1. samples due at tc, from the state itself
+        for i in observers:
+            if next_instant(i) <= tc + eps_t:
+                observe(i, tc, X, t1)
+        # 2. gamma at tc
+        for i in observers:
+            decide_gamma(i, tc, X[i], V[i])
 
-        K1X, K1V = derivatives(t, X, V, gamma)
+        K1X, K1V = derivatives(tc, X, V)
         for a in range(N):
             for b in range(a + 1, N):
                 d = float(np.linalg.norm(X[a] - X[b]))
                 dmin[a, b] = dmin[b, a] = min(dmin[a, b], d)
-        if at_boundary:
-            times.append(t)
-            positions.append(X.copy())
-            velocities.append(K1X.copy())
-            if s_idx == n_steps:
-                break
+        times.append(tc)
+        positions.append(X.copy())
+        velocities.append(K1X.copy())
+        if s_idx == n_steps:
+            break
 
-        # the (sub)step: up to the next sample instant or the end of the step
-        te = step_end
-        for i in range(N):
-            if strat[i] is None:
+        # 3. pass 1: everyone, one RK4 step, samples and gamma held at tc
+        H = dt
+        K2X, K2V = derivatives(tc + H / 2, X + H / 2 * K1X, V + H / 2 * K1V)
+        K3X, K3V = derivatives(tc + H / 2, X + H / 2 * K2X, V + H / 2 * K2V)
+        K4X, K4V = derivatives(t1, X + H * K3X, V + H * K3V)
+        Xn = X + H / 6.0 * (K1X + 2.0 * K2X + 2.0 * K3X + K4X)
+        Vn = V + H / 6.0 * (K1V + 2.0 * K2V + 2.0 * K3V + K4V)
+        Qn = np.array([Vn[j] if strat[j] is not None else K4X[j] for j in range(N)])
+
+        # 4. pass 2: strategy agents with sample instants inside the step, split there
+        for i in observers:
+            if not next_instant(i) < t1 - eps_t:
                 continue
-            te = min(te, far_next[i], *[e[1] for e in tracked[i]])
-        if te - t <= eps_t or step_end - te <= eps_t:
-            te = step_end
-        H = te - t
-        K2X, K2V = derivatives(t + H / 2, X + H / 2 * K1X, V + H / 2 * K1V, gamma)
-        K3X, K3V = derivatives(t + H / 2, X + H / 2 * K2X, V + H / 2 * K2V, gamma)
-        K4X, K4V = derivatives(te, X + H * K3X, V + H * K3V, gamma)
-        X = X + H / 6.0 * (K1X + 2.0 * K2X + 2.0 * K3X + K4X)
-        V = V + H / 6.0 * (K1V + 2.0 * K2V + 2.0 * K3V + K4V)
+            x, v = X[i].copy(), V[i].copy()
+            ts = tc
+            while True:
+                te = min(next_instant(i), t1)
+                if t1 - te <= eps_t:
+                    te = t1  # 5. at t1: the next step's start
+                if te - ts > eps_t:
+                    x, v = rk4_alone(i, ts, te - ts, x, v)
+                ts = te
+                if te >= t1:
+                    break
+                frac = (te - tc) / H
+                P = np.empty_like(X)
+                for j in range(N):
+                    if j == i:
+                        P[j] = x
+                    else:
+                        P[j] = naive_hermite(X[j], K1X[j], Xn[j], Qn[j], H, frac)
+                observe(i, te, P, t1)
+                decide_gamma(i, te, x, v)
+            Xn[i], Vn[i], Qn[i] = x, v, v
+
+        X, V = Xn, Vn
         if not (np.all(np.isfinite(X)) and np.all(np.isfinite(V))):
-            raise FloatingPointError(f"the state stopped being finite at t = {te}")
-        if te == step_end:
-            s_idx += 1
-            t = s_idx * dt
-        else:
-            t = te
+            raise FloatingPointError(f"the state stopped being finite at t = {t1}")
 
     return SimpleNamespace(
         times=np.array(times),

@@ -1033,7 +1033,7 @@ def test_lemma_4_1_velocity_bound(data):
 
 
 def _compare(res, nv):
-    """Max differences between a core Result and a naive_simulate result; exact instants."""
+    """Max differences between a core Result and a naive_simulate result; instants to 1e-12 s."""
     np.testing.assert_array_equal(res.times, nv.times)
     dx = float(np.max(np.abs(res.positions - nv.positions)))
     dv = float(np.max(np.abs(res.velocities - nv.velocities)))
@@ -1041,10 +1041,10 @@ def _compare(res, nv):
     assert o1.shape == o2.shape
     o1 = o1[np.lexsort((o1[:, 2], o1[:, 1], o1[:, 0]))]
     o2 = o2[np.lexsort((o2[:, 2], o2[:, 1], o2[:, 0]))]
-    # Observers, observed agents and "seen" flags agree exactly. The reference splits every
-    # agent at every sample instant; the core splits only the observer and reads the others
-    # from their Hermite paths (cbca/core/simulate.py), so a sampled distance -- and the
-    # instant t_k + T_k computed from it -- can differ in the last bits (seen: 4e-15 s).
+    # Observers, observed agents and "seen" flags agree exactly. The reference follows the
+    # core's two-pass scheme but computes (4.3)-(4.9) with its own formulas, so a sampled
+    # distance -- and the instant t_k + T_k computed from it -- can differ in the last bits
+    # (seen: 9e-16 s, positions 5e-15 m); 1e-12 s is the core's "same instant".
     np.testing.assert_array_equal(o1[:, [1, 2, 5]], o2[:, [1, 2, 5]])
     np.testing.assert_allclose(o1[:, 0], o2[:, 0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(o1[:, 3:5], o2[:, 3:5], rtol=1e-12, atol=1e-9)
@@ -1146,10 +1146,37 @@ def _variant_fixed_scripted():
     return [x, w, p], 12.0, 1e-2
 
 
+def _variant_offgrid_observers():
+    # three observers whose sample instants fall inside the steps (a period off the dt
+    # grid), two of them in the same steps: pass 2 redoes them in index order, each reading
+    # the one redone before it from its new path; (4.24) switches inside steps; a pursuer
+    s = S461.with_(
+        sampling="fixed", period=0.237, first_sample=0.0137, deadlock=True, epsilon=0.5, sigma=20.0
+    )
+    a = Agent("a", (-12.0, 0.0), desired=SetPoint((12.0, 0.0)), strategy=s)
+    b = Agent(
+        "b", (6.0, 10.4), desired=SetPoint((-6.0, -10.4)), strategy=s, behaviour=Cooperative()
+    )
+    c = Agent(
+        "c",
+        (6.0, -10.4),
+        desired=SetPoint((-6.0, 10.4)),
+        strategy=s.with_(first_sample=0.0911),
+        behaviour=Cooperative(),
+    )
+    p = Agent("p", (0.0, 14.0), behaviour=Pursuing(target="a", speed=1.5))
+    return [a, b, c, p], 10.0, 1e-2
+
+
 @pytest.mark.parametrize(
     "make",
-    [_variant_3d_held, _variant_2d_continuous, _variant_fixed_scripted],
-    ids=["3d-held-corrected", "2d-continuous-deadlock", "2d-fixed-scripted"],
+    [_variant_3d_held, _variant_2d_continuous, _variant_fixed_scripted, _variant_offgrid_observers],
+    ids=[
+        "3d-held-corrected",
+        "2d-continuous-deadlock",
+        "2d-fixed-scripted",
+        "2d-offgrid-observers",
+    ],
 )
 def test_naive_simulate_matches_core_variants(make):
     agents, duration, dt = make()

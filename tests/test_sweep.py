@@ -78,6 +78,17 @@ def values(samples):
     ]
 
 
+def test_sweep_bases_load_and_run():
+    """Every base under scenarios/sweeps/ is a valid scenario that meets its expectation."""
+    from cbca.run import RunOptions, run_file
+
+    bases = sorted((ROOT / "scenarios" / "sweeps").glob("*.toml"))
+    assert PURSUIT in bases
+    for path in bases:
+        o = run_file(str(path), RunOptions(record=False))
+        assert o.status == "ran" and o.passed, o.message
+
+
 # --- specifications ---------------------------------------------------------------------------
 
 
@@ -258,6 +269,35 @@ def test_a_sample_that_raises_is_reported_and_the_others_run(base, monkeypatch):
     assert engine.exit_code_of(out) == 3
 
 
+def test_a_worker_that_dies_loses_only_its_samples(base, monkeypatch):
+    import os
+
+    parent = os.getpid()
+    real = engine.evaluate_sample
+
+    def dies(raw, keys, index, values, file="<sweep>"):
+        if os.getpid() != parent and index == 3:
+            os._exit(7)  # a worker process killed in the middle of a chunk
+        return real(raw, keys, index, values, file)
+
+    monkeypatch.setattr(engine, "evaluate_sample", dies)  # inherited by the forked workers
+    p = plan_for(base, grid=[f"{POS}[0]=-12:-6:6"])
+    seen = []
+    with LocalExecutor(2) as ex:
+        out = ex.map(
+            p.raw, p.keys, list(enumerate(p.points())), p.file, lambda k, n: seen.append(k)
+        )
+        assert [s.index for s in out] == list(range(6))
+        assert out[0].ok  # run in this process before the pool started
+        failed = [s for s in out if s.status == "error"]
+        assert any(s.index == 3 for s in failed)
+        assert all("worker failed" in s.error and s.values == p.points()[s.index] for s in failed)
+        assert seen[-1] == 6
+        assert engine.exit_code_of(out) == 3
+        again = ex.map(p.raw, p.keys, [(9, (-7.0,)), (10, (-8.0,))], p.file)  # a new pool
+        assert [s.status for s in again] == ["ok", "ok"]
+
+
 def test_design_optimal_recomputes_r_per_sample(base):
     raw = load(base).raw
     s = raw["agents"][0]["strategy"]
@@ -288,18 +328,6 @@ def test_worst_sample_file_reproduces_its_min_distance(base, tmp_path):
     assert f"sample #{w.index}" in scn.description
     assert not res.notes  # cbca run reproduced it too
     assert (tmp_path / "samples.csv").is_file() and (tmp_path / "summary.json").is_file()
-
-
-def test_dask_local_cluster_equals_the_local_run(base):
-    distributed = pytest.importorskip("distributed")
-    p = plan_for(base, grid=[f"{LAW}=chapter,corrected"], random=[f"{POS}=-12:12"], samples=5)
-    with LocalExecutor(2) as ex:
-        local = run_plan(p, ex)
-    with engine.DaskExecutor("local", jobs=2) as ex:
-        assert isinstance(ex.client, distributed.Client)
-        assert ex.workers == 2
-        dask = run_plan(p, ex)
-    assert values(dask) == values(local)
 
 
 def test_bad_scheduler_address_is_bad_input():
@@ -443,3 +471,19 @@ def test_sample_dataclass_flags():
 def test_loads_of_dumps_keeps_the_values(base):
     raw = engine.apply(load(base).raw, [f"{POS}[0]"], [0.1 + 0.2])
     assert loads(dumps(raw)).agents[1].position[0] == 0.1 + 0.2
+
+
+# --- Dask (last in the file, so that no process pool of this file forks a process with Dask's
+# threads in it) --------------------------------------------------------------------------------
+
+
+def test_dask_local_cluster_equals_the_local_run(base):
+    distributed = pytest.importorskip("distributed")
+    p = plan_for(base, grid=[f"{LAW}=chapter,corrected"], random=[f"{POS}=-12:12"], samples=5)
+    with LocalExecutor(2) as ex:
+        local = run_plan(p, ex)
+    with engine.DaskExecutor("local", jobs=2) as ex:
+        assert isinstance(ex.client, distributed.Client)
+        assert ex.workers == 2
+        dask = run_plan(p, ex)
+    assert values(dask) == values(local)

@@ -303,8 +303,23 @@ def simulate(
     rec_v = np.zeros((M, N, n))
     rec_u = np.zeros((M, N, n))
     rec_s = np.zeros((M, N, 3))
-    (status, status_t, status_agent, n_rec, obs, scans, gev, rev, cev, pmin, stats, XF, VF) = (
-        core.simulate(
+    # Event tables have a fixed capacity inside the core; when one overflows, the core
+    # says how many rows it needed and the run is repeated with that size (same numbers).
+    n_obs_pairs = sum(1 for a in agents if a.runs_strategy) * (N - 1)
+    T_min = min([a.strategy.T0 for a in agents if a.runs_strategy] or [1.0])
+    if any(a.strategy.sampling == "continuous" for a in agents if a.runs_strategy):
+        T_min = dt
+    caps = [
+        min(int(n_obs_pairs * (duration / T_min + 2)) + 16, 1 << 18),
+        min(int(n_obs_pairs * (duration / T_min + 2)) + 16, 1 << 16),
+        1024,
+        256,
+        16,
+    ]
+    cols = (core.OBS_COLS, core.SCAN_COLS, core.GAMMA_COLS, core.REGION_COLS, core.COINC_COLS)
+    while True:
+        tables = [np.zeros((c, k)) for c, k in zip(caps, cols, strict=True)]
+        (status, status_t, status_agent, n_rec, counts, pmin, stats, XF, VF) = core.simulate(
             behs,
             laws,
             kind,
@@ -327,8 +342,12 @@ def simulate(
             rec_v,
             rec_u,
             rec_s,
+            *tables,
         )
-    )
+        if all(int(n) <= c for n, c in zip(counts, caps, strict=True)):
+            break
+        caps = [max(int(n), c) for n, c in zip(counts, caps, strict=True)]
+    obs, scans, gev, rev, cev = (t[: int(n)] for t, n in zip(tables, counts, strict=True))
     if status == core.STATUS_NONFINITE:
         raise SimulationError(
             f"the state of agent {names[status_agent]!r} stopped being finite at "

@@ -22,7 +22,7 @@ def avoidance_function(d, mu, r, h, R, Gamma, C):
     return -mu * d + C
 
 
-@jit
+@jit(_nrt=False)
 def avoidance_gain(d, mu, r, h, R, kappa_a):
     """Scalar s with ua = s * (x - y_k) of (4.7); d = ||x - y_k|| > 0.
 

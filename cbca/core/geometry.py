@@ -7,7 +7,7 @@ import math
 from cbca.core._jit import jit
 
 
-@jit
+@jit(_nrt=False)
 def closest_approach(p0, q0, p1, q1, H):
     """Minimum of ||P(s)|| over s in [0, 1] and the s where it is attained.
 

@@ -106,19 +106,22 @@ STATUS_NONFINITE = 1
 _EPS_T = 1e-12  # two instants closer than this (s) are the same instant
 
 
-@jit
-def _push(buf, n, row):
-    """Append ``row`` to the growing table ``buf`` holding ``n`` rows; returns the table."""
-    if n >= buf.shape[0]:
-        new = np.empty((2 * buf.shape[0] + 16, buf.shape[1]))
-        new[: buf.shape[0]] = buf
-        buf = new
-    for c in range(row.shape[0]):
-        buf[n, c] = row[c]
-    return buf
+@jit(_nrt=False)
+def _put(buf, n, row):
+    """Write ``row`` as row ``n`` of the fixed-capacity table ``buf``; returns n + 1.
+
+    Past the capacity nothing is written but the count goes on, so the caller learns the
+    size it needs and runs again (the tables are never reallocated inside the loop: an
+    array variable rebound in the step loop makes numba refcount it on every iteration,
+    which cost 10x the step itself).
+    """
+    if n < buf.shape[0]:
+        for c in range(row.shape[0]):
+            buf[n, c] = row[c]
+    return n + 1
 
 
-@jit
+@jit(_nrt=False)
 def _region(d, r, r_bar):
     """0 outside W, 1 in W (r <= d <= r_bar), 2 in Omega (d < r)."""
     if d < r:
@@ -128,7 +131,7 @@ def _region(d, r, r_bar):
     return 0
 
 
-@jit
+@jit(_nrt=False)
 def _cross(ta, da, tb, db, thr):
     """Instant in [ta, tb] where a distance going linearly from da to db crosses thr."""
     if da == db:
@@ -137,7 +140,7 @@ def _cross(ta, da, tb, db, thr):
     return ta + (tb - ta) * min(1.0, max(0.0, f))
 
 
-@jit
+@jit(_nrt=False)
 def _desired_cached(i, t, TRJ, DC):
     """desired3 of agent i at t, remembered in DC[i] (t in column 9): stages 2 and 3 of RK4
     share their time, and a step's last stage is the next step's first."""
@@ -160,7 +163,7 @@ def _desired_cached(i, t, TRJ, DC):
     return q
 
 
-@jit
+@jit(_nrt=False)
 def _behaviour_desired(i, t, TRJ, DC, n, des):
     """The desired state of behaviour agent i at t into ``des`` (3n,), through the cache."""
     q = _desired_cached(i, t, TRJ, DC)
@@ -170,7 +173,7 @@ def _behaviour_desired(i, t, TRJ, DC, n, des):
         des[2 * n + c] = q[6 + c]
 
 
-@jit
+@jit(_nrt=False)
 def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, full):
     """Control u of strategy agent i at (t, x, v): (4.3) with (4.4)/(4.24) and (4.7).
 
@@ -247,7 +250,7 @@ def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, f
     return u0, u1, u2, nua, hg, ff, coinc
 
 
-@jit
+@jit(_nrt=False)
 def _hermite(x0, q0, x1, q1, H, s):
     """Cubic Hermite through (x0, q0) at 0 and (x1, q1) at H, at fraction s in [0, 1]."""
     s2 = s * s
@@ -260,7 +263,7 @@ def _hermite(x0, q0, x1, q1, H, s):
     )
 
 
-@jit
+@jit(_nrt=False)
 def _position_at(j, s, X, KX, Xn, Qn, H, n, out3):
     """Agent j's position at fraction s of the current step (its Hermite path) into out3."""
     for c in range(n):
@@ -269,7 +272,7 @@ def _position_at(j, s, X, KX, Xn, Qn, H, n, out3):
         out3[c] = 0.0
 
 
-@jit
+@jit(_nrt=False)
 def _log_sample(obs, n_obs, row9, t, i, j, T, d, seen, y3, dt):
     row9[0] = t
     row9[1] = i
@@ -280,10 +283,10 @@ def _log_sample(obs, n_obs, row9, t, i, j, T, d, seen, y3, dt):
     row9[6] = y3[0]
     row9[7] = y3[1]
     row9[8] = y3[2]
-    return _push(obs, n_obs, row9)
+    return _put(obs, n_obs, row9)
 
 
-@jit
+@jit(_nrt=False)
 def _observe(
     i,
     tc,
@@ -351,8 +354,7 @@ def _observe(
             ntrk[i] = last
             is_trk[i, j] = 0
             rescan = True
-        obs = _log_sample(obs, n_obs, row9, tc, i, j, T, d, seen, y3, dt)
-        n_obs += 1
+        n_obs = _log_sample(obs, n_obs, row9, tc, i, j, T, d, seen, y3, dt)
     if rescan:
         for j in range(N):
             if j == i or is_trk[i, j] == 1:
@@ -373,20 +375,18 @@ def _observe(
                     y3[c] = pos[j, c]
                 ntrk[i] = m + 1
                 is_trk[i, j] = 1
-                obs = _log_sample(obs, n_obs, row9, tc, i, j, T, d, seen, y3, dt)
-                n_obs += 1
+                n_obs = _log_sample(obs, n_obs, row9, tc, i, j, T, d, seen, y3, dt)
         far_next[i] = t_next_step if T_far[i] <= 0.0 else tc + T_far[i]
         if ntrk[i] == N - 1:
             far_next[i] = np.inf  # all tracked: no far tick until one is dropped
         row3[0] = tc
         row3[1] = i
         row3[2] = T_far[i] if T_far[i] > 0.0 else dt
-        scans = _push(scans, n_scan, row3)
-        n_scan += 1
-    return obs, n_obs, scans, n_scan
+        n_scan = _put(scans, n_scan, row3)
+    return n_obs, n_scan
 
 
-@jit
+@jit(_nrt=False)
 def _next_event(i, far_next, trk_next, ntrk):
     te = far_next[i]
     for k in range(ntrk[i]):
@@ -395,7 +395,7 @@ def _next_event(i, far_next, trk_next, ntrk):
     return te
 
 
-@jit
+@jit(_nrt=False)
 def _gamma_switch(i, tc, hg, nua, SP, gam, gev, n_gev, row4):
     """(4.24): gamma = epsilon if h_gamma <= sigma and ||ua|| > 0, else 0; logs switches."""
     new_g = SP[i, SP_EPSILON] if (hg <= SP[i, SP_SIGMA] and nua > 0.0) else 0.0
@@ -406,12 +406,11 @@ def _gamma_switch(i, tc, hg, nua, SP, gam, gev, n_gev, row4):
         row4[1] = i
         row4[2] = hg
         row4[3] = new_g
-        gev = _push(gev, n_gev, row4)
-        n_gev += 1
-    return gev, n_gev, changed
+        n_gev = _put(gev, n_gev, row4)
+    return n_gev, changed
 
 
-@jit
+@jit(_nrt=False)
 def _rk4_alone(i, tc, H, X, V, SP, TRJ, DC, ntrk, trk_y, gamma_i, n):
     """One RK4 step of strategy agent i alone (its derivative needs nobody else's state)."""
     x0 = X[i, 0]
@@ -493,11 +492,7 @@ _RESULT_T = types.Tuple(
         f8,  # status time
         i8,  # status agent
         i8,  # records written
-        f8_2d,  # observations
-        f8_2d,  # far ticks
-        f8_2d,  # gamma switches
-        f8_2d,  # region entries/exits
-        f8_2d,  # coincidences
+        i8_1d,  # rows wanted in the tables obs, far ticks, gamma, regions, coincidences
         f8_2d,  # pair minimum (P, 2): distance, time
         f8_2d,  # agent statistics (N, N_AS)
         f8_2d,  # final positions
@@ -528,6 +523,11 @@ _SIGNATURE = _RESULT_T(
     f8_3d,  # rec_v
     f8_3d,  # rec_u
     f8_3d,  # rec_s (M, N, 3): ||ua||, gamma, tracking error
+    f8_2d,  # obs table (cap, OBS_COLS)
+    f8_2d,  # far-tick table (cap, SCAN_COLS)
+    f8_2d,  # gamma-switch table (cap, GAMMA_COLS)
+    f8_2d,  # region-event table (cap, REGION_COLS)
+    f8_2d,  # coincidence table (cap, COINC_COLS)
 )
 
 
@@ -555,8 +555,17 @@ def simulate(
     rec_v,
     rec_u,
     rec_s,
+    obs,
+    scans,
+    gev,
+    rev,
+    cev,
 ):
-    """Run one scenario; see the module docstring. Returns ``_RESULT_T``."""
+    """Run one scenario; see the module docstring. Returns ``_RESULT_T``.
+
+    The event tables are filled up to their capacity; the returned counts say how many rows
+    each needed (a count above the capacity means: run again with that capacity).
+    """
     N = X0.shape[0]
     n = X0.shape[1]
     P = N * (N - 1) // 2
@@ -612,15 +621,10 @@ def simulate(
             m += 1
     gam = np.zeros(N)
 
-    obs = np.empty((64, OBS_COLS))
     n_obs = 0
-    scans = np.empty((64, SCAN_COLS))
     n_scan = 0
-    gev = np.empty((16, GAMMA_COLS))
     n_gev = 0
-    rev = np.empty((16, REGION_COLS))
     n_rev = 0
-    cev = np.empty((4, COINC_COLS))
     n_cev = 0
     row9 = np.zeros(OBS_COLS)
     row5 = np.zeros(REGION_COLS)
@@ -669,7 +673,7 @@ def simulate(
             for m in range(n_strat):
                 i = strat[m]
                 if _next_event(i, far_next, trk_next, ntrk) <= tc + _EPS_T:
-                    obs, n_obs, scans, n_scan = _observe(
+                    n_obs, n_scan = _observe(
                         i,
                         tc,
                         t1,
@@ -742,9 +746,7 @@ def simulate(
         for m in range(n_strat):
             i = strat[m]
             if SP[i, SP_DEADLOCK] > 0.5:
-                gev, n_gev, ch = _gamma_switch(
-                    i, tc, aux[i, 1], aux[i, 0], SP, gam, gev, n_gev, row4
-                )
+                n_gev, ch = _gamma_switch(i, tc, aux[i, 1], aux[i, 0], SP, gam, gev, n_gev, row4)
                 regate = regate or ch
         if regate:
             # gamma changes only strategy agents' derivatives
@@ -788,8 +790,7 @@ def simulate(
                         row3[0] = tc
                         row3[1] = i
                         row3[2] = trk_j[i, k]
-                        cev = _push(cev, n_cev, row3)
-                        n_cev += 1
+                        n_cev = _put(cev, n_cev, row3)
             sp2 = 0.0
             u2 = 0.0
             for c in range(n):
@@ -854,8 +855,7 @@ def simulate(
                                 row5[2] = b_
                                 row5[3] = lvl
                                 row5[4] = dm
-                                rev = _push(rev, n_rev, row5)
-                                n_rev += 1
+                                n_rev = _put(rev, n_rev, row5)
                             for lvl in range(deepest, new_reg, -1):
                                 thr = rb if lvl == 1 else rr
                                 row5[0] = _cross(tm, dm, tc, d_end, thr)
@@ -863,8 +863,7 @@ def simulate(
                                 row5[2] = b_
                                 row5[3] = -lvl
                                 row5[4] = d_end
-                                rev = _push(rev, n_rev, row5)
-                                n_rev += 1
+                                n_rev = _put(rev, n_rev, row5)
                             region[p] = new_reg
                     p += 1
 
@@ -979,7 +978,7 @@ def simulate(
                         _position_at(j, fr, X, K1X, Xn, Qn, H, n, y3)
                         for c in range(3):
                             pos[j, c] = y3[c]
-                obs, n_obs, scans, n_scan = _observe(
+                n_obs, n_scan = _observe(
                     i,
                     te,
                     t1,
@@ -1026,7 +1025,7 @@ def simulate(
                         gam[i],
                         True,
                     )
-                    gev, n_gev, _ = _gamma_switch(i, te, hg, nua, SP, gam, gev, n_gev, row4)
+                    n_gev, _ = _gamma_switch(i, te, hg, nua, SP, gam, gev, n_gev, row4)
                     gi = gam[i]
             for c in range(n):
                 Qn[i, c] = Vn[i, c]
@@ -1050,11 +1049,7 @@ def simulate(
         status_t,
         status_agent,
         n_rec,
-        obs[:n_obs].copy(),
-        scans[:n_scan].copy(),
-        gev[:n_gev].copy(),
-        rev[:n_rev].copy(),
-        cev[:n_cev].copy(),
+        np.array([n_obs, n_scan, n_gev, n_rev, n_cev], dtype=np.int64),
         pmin,
         stats,
         X,

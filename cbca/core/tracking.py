@@ -28,7 +28,7 @@ def saturated_g(e, kappa_g, mu_g, out):
     return mu_g
 
 
-@jit
+@jit(_nrt=False)
 def perpendicular3(v0, v1, v2):
     """The unit vector of :func:`perpendicular_unit` for (v0, v1, v2) as three scalars.
 

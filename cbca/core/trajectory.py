@@ -24,7 +24,7 @@ SPLINE_HEAD = 2
 SPLINE_KNOT = 7  # t, p(3), q(3)
 
 
-@jit
+@jit(_nrt=False)
 def desired3(row, t):
     """x_d, xdot_d, xddot_d at time t as nine scalars (3 components each; unused ones 0)."""
     kind = int(row[0])

@@ -39,11 +39,17 @@ __all__ = [
     "Plan",
     "Sample",
     "SchedulerError",
+    "SweepOptions",
+    "SweepOutcome",
     "draw",
     "evaluate_chunk",
     "evaluate_sample",
+    "exit_code_of",
     "format_summary",
     "make_executor",
+    "make_plan",
+    "run_plan",
+    "run_sweep",
     "summarise",
     "table_columns",
     "write_table",
@@ -345,6 +351,7 @@ class LocalExecutor:
     def __init__(self, jobs: int | None = None):
         self.jobs = max(1, jobs or default_jobs())
         self.pool = None
+        self._warmed = False
 
     @property
     def workers(self) -> int:
@@ -355,13 +362,29 @@ class LocalExecutor:
 
     def __enter__(self) -> LocalExecutor:
         if self.jobs > 1:
-            from concurrent.futures import ProcessPoolExecutor
-
-            from cbca.run import _pool_context, _warm_up
+            from cbca.run import _warm_up
 
             _warm_up()
-            self.pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=_pool_context())
+            # the processes fork at the first submit, after map() has run one sample here
+            self.pool = self._new_pool()
         return self
+
+    def _new_pool(self):
+        from concurrent.futures import ProcessPoolExecutor
+
+        from cbca.run import _pool_context
+
+        return ProcessPoolExecutor(max_workers=self.jobs, mp_context=_pool_context())
+
+    def _submit(self, task: dict):
+        from concurrent.futures.process import BrokenProcessPool
+
+        try:
+            return self.pool.submit(evaluate_chunk, task)
+        except BrokenProcessPool:  # a worker died in an earlier map(): start a new pool
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            self.pool = self._new_pool()
+            return self.pool.submit(evaluate_chunk, task)
 
     def __exit__(self, *exc) -> None:
         if self.pool is not None:
@@ -387,14 +410,22 @@ class LocalExecutor:
             return sorted(out, key=lambda s: s.index)
         from concurrent.futures import as_completed
 
-        chunks = _chunks(samples, chunk_size(n, self.jobs))
+        done = 0
+        if not self._warmed:
+            # the first sample runs here, compiling its behaviour kernels into the cache
+            # before any worker exists (concurrent first compiles have crashed numba)
+            i, v = samples[0]
+            out.append(evaluate_sample(raw, keys, i, v, file))
+            samples = samples[1:]
+            self._warmed = True
+            done = 1
+            if progress:
+                progress(done, n)
+        chunks = _chunks(samples, chunk_size(len(samples), self.jobs))
         futs = {
-            self.pool.submit(
-                evaluate_chunk, {"raw": raw, "keys": list(keys), "samples": c, "file": file}
-            ): c
+            self._submit({"raw": raw, "keys": list(keys), "samples": c, "file": file}): c
             for c in chunks
         }
-        done = 0
         for f in as_completed(futs):
             c = futs[f]
             try:
@@ -417,10 +448,13 @@ def _worker_info() -> dict:
     }
 
 
-def _warm() -> bool:
+def _warm(raw: dict | None = None, keys: Sequence[str] = (), values: tuple = ()) -> bool:
+    """Fill this machine's numba cache: the core, and the kernels of one sample if given."""
     from cbca.run import _warm_up
 
     _warm_up()
+    if raw is not None:
+        evaluate_sample(raw, keys, -1, values)
     return True
 
 
@@ -436,13 +470,15 @@ class DaskExecutor:
         Workers of the LocalCluster (default: all cores).
     """
 
-    def __init__(self, scheduler: str, jobs: int | None = None, timeout: float = 30.0):
+    def __init__(self, scheduler: str, jobs: int | None = None, timeout: float = 10.0):
         self.scheduler = scheduler
         self.jobs = max(1, jobs or default_jobs())
         self.timeout = timeout
         self.cluster = None
         self.client = None
         self._workers = 1
+        self._all: list[str] = []
+        self._warmed = False
 
     @property
     def workers(self) -> int:
@@ -461,9 +497,6 @@ class DaskExecutor:
             ) from None
         try:
             if self.scheduler == "local":
-                from cbca.run import _warm_up
-
-                _warm_up()  # the workers share this machine's numba cache
                 self.cluster = LocalCluster(
                     n_workers=self.jobs,
                     threads_per_worker=1,
@@ -509,15 +542,22 @@ class DaskExecutor:
                     f"behaviours {info['behaviours']}, this machine cbca {mine['cbca']} with "
                     f"{mine['behaviours']}: install the same versions everywhere"
                 )
-        # one worker per host first fills that host's numba cache, then the others load it
-        # (first compiles in several processes at once have crashed numba)
+        self._all = workers
+
+    def _warm_workers(self, raw: dict, keys: Sequence[str], values: tuple) -> None:
+        """One worker per host compiles the sample's kernels into that host's numba cache,
+        then the others load them (first compiles in several processes at once have crashed
+        numba, issues 4807 and 10128)."""
+        client = self.client
+        assert client is not None
         first: dict[str, str] = {}
-        for w in workers:
+        for w in self._all:
             first.setdefault(_host(w), w)
-        client.run(_warm, workers=list(first.values()))
-        rest = [w for w in workers if w not in first.values()]
+        client.run(_warm, raw, list(keys), values, workers=list(first.values()))
+        rest = [w for w in self._all if w not in first.values()]
         if rest:
-            client.run(_warm, workers=rest)
+            client.run(_warm, raw, list(keys), values, workers=rest)
+        self._warmed = True
 
     def __exit__(self, *exc) -> None:
         if self.client is not None:
@@ -547,6 +587,8 @@ class DaskExecutor:
         n = len(samples)
         if n == 0:
             return []
+        if not self._warmed:
+            self._warm_workers(raw, keys, samples[0][1])
         chunks = _chunks(samples, chunk_size(n, self._workers))
         futs = [
             client.submit(
@@ -1021,12 +1063,6 @@ def write_worst(
     return path, outcome
 
 
-def timed(fn, *args, **kwargs):
-    t = time.perf_counter()
-    v = fn(*args, **kwargs)
-    return v, time.perf_counter() - t
-
-
 # --- the whole sweep ----------------------------------------------------------------------------
 
 #: Default number of random draws (sampling) and of samples per grid point (falsifier).
@@ -1194,16 +1230,24 @@ def run_sweep(path: str, options: SweepOptions, progress: Progress | None = None
         w = min(samples, key=objective)  # the best counterexample candidate
         w = w if w.ok else None
     if w is not None:
-        what = "violation of the guarantee" if w.guaranteed_violation else "closest approach"
+        if w.guaranteed_violation:
+            what = "violation of the guarantee"
+        elif options.falsify:
+            what = "falsifier's finding"
+        else:
+            what = "closest approach"
         res.worst, o = write_worst(plan, w, out, record=options.record, what=what)
         res.recording = Path(o.recording) if o.recording else None
         summary["worst_file"] = str(res.worst)
         summary["worst_recording"] = str(res.recording) if res.recording else None
         rep = o.report or {}
-        if o.status != "ran" or rep.get("min_distance") != w.min_distance:
+        if o.status != "ran":
+            res.notes.append(f"warning: cbca run {res.worst}: {o.status}: {o.message}")
+        if rep and rep.get("min_distance") != w.min_distance:
             res.notes.append(
-                f"warning: {res.worst} did not reproduce sample #{w.index} exactly: "
-                f"{o.status} {rep.get('min_distance')} vs {w.min_distance} (a bug in cbca)"
+                f"warning: {res.worst} did not reproduce sample #{w.index} exactly: min "
+                f"distance {rep.get('min_distance')} m instead of {w.min_distance} m (a bug in "
+                "cbca)"
             )
         lines.append(
             f"worst sample ({what}): {res.worst} (reproduce: cbca run {res.worst})"

@@ -198,7 +198,8 @@ def falsify(
         starts = draw(axes, n0, np.random.default_rng(plan.seed))
         size = n0 if not stop_on_violation else batch_min
         for k in range(0, n0, size):
-            if stop_on_violation and _counterexample(run(starts[k : k + size], "random")):
+            res = run(starts[k : k + size], "random")
+            if stop_on_violation and _counterexample(res):
                 f.stopped = True
                 break
 
