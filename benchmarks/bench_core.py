@@ -1,10 +1,11 @@
-"""Pair-steps per second of the numba core on the chapter's 4.6.1 example, against the slow
-pure-Python/NumPy reference (tests/naive.py) stepping the same law, measured in one run.
+"""Pair-steps per second of the core on the chapter's 4.6.1 example (150 s, dt = 1e-3 s),
+against the hand-fused ceiling (benchmarks/ceiling.py) and the slow pure-Python/NumPy
+reference that steps the same law (tests/naive.py), all measured in one run.
 
-A pair-step is one integration step of a two-agent run. The core runs the whole 150 s
-(150,000 steps at dt = 1e-3 s); the reference runs a shorter stretch of the same example,
-and both rates are per step. JIT compilation (or loading from the cache) is done before
-timing.
+A pair-step is one integration step of a two-agent run. The core runs through the real API
+(`cbca.api.simulate`, behaviours passed as first-class functions) and includes its Python
+set-up (validation, packing, the theorem's conditions). JIT compilation or cache loading
+happens before timing; each figure is the best of several repetitions.
 
     python benchmarks/bench_core.py           # the figures
     python benchmarks/bench_core.py --quick   # smoke run (CI), no claims
@@ -18,8 +19,11 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))
+sys.path.insert(0, str(HERE))
 
+from ceiling import ceiling_461  # noqa: E402
 from naive import naive_simulate  # noqa: E402
 
 from cbca.api import simulate  # noqa: E402
@@ -30,11 +34,12 @@ DT = 1e-3
 
 def best_of(fn, repeat):
     best = float("inf")
+    out = None
     for _ in range(repeat):
         t = time.perf_counter()
-        fn()
+        out = fn()
         best = min(best, time.perf_counter() - t)
-    return best
+    return best, out
 
 
 def main() -> None:
@@ -44,30 +49,44 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="short smoke run for CI")
     ap.add_argument("--sampling", default="chapter", choices=["chapter", "corrected"])
     args = ap.parse_args()
-    core_T = 5.0 if args.quick else DURATION_461
+    T = 5.0 if args.quick else DURATION_461
     naive_T = 0.5 if args.quick else 5.0
-    repeat = 1 if args.quick else 3
+    repeat = 1 if args.quick else 5
+    steps = int(round(T / DT))
 
     simulate(example_461(args.sampling), 0.1, DT)  # compile / load the cache
-    t_core = best_of(
-        lambda: simulate(example_461(args.sampling), core_T, DT, record_every=10), repeat
+    ceiling_461(10, DT)
+    t_core, res = best_of(
+        lambda: simulate(example_461(args.sampling), T, DT, record_every=10), repeat
     )
-    t_naive = best_of(lambda: naive_simulate(example_461(args.sampling), naive_T, DT), 1)
-    core_rate = core_T / DT / t_core
-    naive_rate = naive_T / DT / t_naive
+    t_ceil, ceil = best_of(lambda: ceiling_461(steps, DT), repeat)
+    t_naive, _ = best_of(lambda: naive_simulate(example_461(args.sampling), naive_T, DT), 1)
+    rate = {
+        "cbca core (numba, through the API)": steps / t_core,
+        "hand-fused ceiling (benchmarks/ceiling.py)": steps / t_ceil,
+        "naive reference (Python + NumPy)": naive_T / DT / t_naive,
+    }
     print(
         f"machine: {platform.machine()}, {platform.python_implementation()} "
-        f"{platform.python_version()}, {platform.system()}"
+        f"{platform.python_version()}, {platform.system()}; 4.6.1, dt = {DT:g} s, "
+        f"sampling {args.sampling!r}"
     )
-    print(f"{'implementation':<34}{'steps':>10}{'wall (s)':>11}{'pair-steps/s':>15}")
-    print(f"{'cbca core (numba, API)':<34}{int(core_T / DT):>10}{t_core:>11.3f}{core_rate:>15,.0f}")
+    print(f"{'implementation':<46}{'pair-steps/s':>15}")
+    for k, v in rate.items():
+        print(f"{k:<46}{v:>15,.0f}")
+    core = rate["cbca core (numba, through the API)"]
     print(
-        f"{'naive reference (Python+NumPy)':<34}{int(naive_T / DT):>10}{t_naive:>11.3f}{naive_rate:>15,.0f}"
+        f"core / ceiling: {core / rate['hand-fused ceiling (benchmarks/ceiling.py)']:.2f} "
+        f"(target >= 0.5)"
     )
     print(
-        f"ratio core/naive: {core_rate / naive_rate:,.0f}x"
-        + ("  (quick mode: not a figure)" if args.quick else "")
+        f"core / naive:   {core / rate['naive reference (Python + NumPy)']:,.0f}x (target >= 300x)"
     )
+    print(
+        f"same result: core min distance {res.pairs[0].min_distance:.6f} m, ceiling {ceil[0]:.6f} m"
+    )
+    if args.quick:
+        print("(quick mode: smoke run, not a measurement)")
 
 
 if __name__ == "__main__":

@@ -113,14 +113,45 @@ def ceiling_461(n_steps, dt):
         d0y = x1 - y1
         q0x = a0 - c0
         q0y = a1 - c1
-        e0, e1, f0, f1, g0, g1, _ = _deriv(tc + 0.5 * H, x0 + 0.5 * H * a0, x1 + 0.5 * H * a1,
-                                          v0 + 0.5 * H * b0, v1 + 0.5 * H * b1,
-                                          y0 + 0.5 * H * c0, y1 + 0.5 * H * c1, k0, k1, have, p)
-        i0, i1, j0, j1, l0, l1, _ = _deriv(tc + 0.5 * H, x0 + 0.5 * H * e0, x1 + 0.5 * H * e1,
-                                          v0 + 0.5 * H * f0, v1 + 0.5 * H * f1,
-                                          y0 + 0.5 * H * g0, y1 + 0.5 * H * g1, k0, k1, have, p)
-        m0, m1, n0, n1, o0, o1, _ = _deriv(te, x0 + H * i0, x1 + H * i1, v0 + H * j0,
-                                          v1 + H * j1, y0 + H * l0, y1 + H * l1, k0, k1, have, p)
+        e0, e1, f0, f1, g0, g1, _ = _deriv(
+            tc + 0.5 * H,
+            x0 + 0.5 * H * a0,
+            x1 + 0.5 * H * a1,
+            v0 + 0.5 * H * b0,
+            v1 + 0.5 * H * b1,
+            y0 + 0.5 * H * c0,
+            y1 + 0.5 * H * c1,
+            k0,
+            k1,
+            have,
+            p,
+        )
+        i0, i1, j0, j1, l0, l1, _ = _deriv(
+            tc + 0.5 * H,
+            x0 + 0.5 * H * e0,
+            x1 + 0.5 * H * e1,
+            v0 + 0.5 * H * f0,
+            v1 + 0.5 * H * f1,
+            y0 + 0.5 * H * g0,
+            y1 + 0.5 * H * g1,
+            k0,
+            k1,
+            have,
+            p,
+        )
+        m0, m1, n0, n1, o0, o1, _ = _deriv(
+            te,
+            x0 + H * i0,
+            x1 + H * i1,
+            v0 + H * j0,
+            v1 + H * j1,
+            y0 + H * l0,
+            y1 + H * l1,
+            k0,
+            k1,
+            have,
+            p,
+        )
         x0 += H / 6 * (a0 + 2 * e0 + 2 * i0 + m0)
         x1 += H / 6 * (a1 + 2 * e1 + 2 * i1 + m1)
         v0 += H / 6 * (b0 + 2 * f0 + 2 * j0 + n0)

@@ -3,12 +3,14 @@
 >>> from cbca.api import Agent, Strategy, Circle, simulate  # doctest: +SKIP
 """
 
+from cbca.api.batch import BatchResult, simulate_batch
 from cbca.api.model import Agent, Strategy
 from cbca.api.simulation import Broken, PairResult, Result, simulate
 from cbca.api.trajectories import Circle, FigureEight, Line, SetPoint, Waypoints
 
 __all__ = [
     "Agent",
+    "BatchResult",
     "Broken",
     "Circle",
     "FigureEight",
@@ -19,4 +21,5 @@ __all__ = [
     "Strategy",
     "Waypoints",
     "simulate",
+    "simulate_batch",
 ]

@@ -196,25 +196,27 @@ def _check_agents(agents: list[Agent], duration: float, dt: float) -> int:
     return n
 
 
-def simulate(
-    agents: list[Agent],
-    duration: float,
-    dt: float,
-    *,
-    record_every: int = 1,
-) -> Result:
-    """Run the agents for ``duration`` seconds with step ``dt`` (RK4, see cbca.core).
+@dataclass
+class Packed:
+    """The core's arrays for a list of agents (see cbca.core.simulate for the columns)."""
 
-    Raises ``ValueError`` on inconsistent input, :class:`cbca.behaviours.base.ParamError`
-    on bad behaviour parameters and :class:`SimulationError` when the state stops being
-    finite (with the agent and the time). Broken assumptions of the theorem do not raise:
-    they are in ``Result.broken`` and make the run not guaranteed.
-    """
+    n: int
+    n_steps: int
+    names: tuple[str, ...]
+    core_args: tuple
+    X0: np.ndarray
+    V0: np.ndarray
+    speed_limit: np.ndarray
+    guarantees: list
+    caps: list
+
+
+def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = True) -> Packed:
+    """Validate the agents and build the core's arrays (shared by simulate and batches)."""
     n = _check_agents(agents, duration, dt)
     n_steps = int(round(duration / dt))
     if n_steps < 1 or abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise ValueError(f"duration ({duration}) must be a whole number of steps dt ({dt})")
-    record_every = max(1, int(record_every))
     kernels, sampling, core, NB, NL = _load_core()
     N = len(agents)
     names = tuple(a.name for a in agents)
@@ -293,18 +295,12 @@ def simulate(
     X0 = np.array([a.position for a in agents], dtype=float)
     V0 = np.array([a.velocity for a in agents], dtype=float)
 
-    guarantees = pair_guarantees(agents, duration)
-    pair_r = np.array([g.r for g in guarantees])
-    pair_rbar = np.array([g.r_bar for g in guarantees])
+    guarantees_list = (
+        pair_guarantees(agents, duration)
+        if guarantees
+        else [_bare_pair(agents, a, b) for a in range(N) for b in range(a + 1, N)]
+    )
 
-    M = n_steps // record_every + 1 + (1 if n_steps % record_every else 0)
-    rec_t = np.zeros(M)
-    rec_x = np.zeros((M, N, n))
-    rec_v = np.zeros((M, N, n))
-    rec_u = np.zeros((M, N, n))
-    rec_s = np.zeros((M, N, 3))
-    # Event tables have a fixed capacity inside the core; when one overflows, the core
-    # says how many rows it needed and the run is repeated with that size (same numbers).
     n_obs_pairs = sum(1 for a in agents if a.runs_strategy) * (N - 1)
     T_min = min([a.strategy.T0 for a in agents if a.runs_strategy] or [1.0])
     if any(a.strategy.sampling == "continuous" for a in agents if a.runs_strategy):
@@ -316,19 +312,45 @@ def simulate(
         256,
         16,
     ]
+    core_args = (behs, laws, kind, beh_slot, BP, SP, LP, law_slot, TRJ)
+    return Packed(n, n_steps, names, core_args, X0, V0, speed_limit, guarantees_list, caps)
+
+
+def simulate(
+    agents: list[Agent],
+    duration: float,
+    dt: float,
+    *,
+    record_every: int = 1,
+) -> Result:
+    """Run the agents for ``duration`` seconds with step ``dt`` (RK4, see cbca.core).
+
+    Raises ``ValueError`` on inconsistent input, :class:`cbca.behaviours.base.ParamError`
+    on bad behaviour parameters and :class:`SimulationError` when the state stops being
+    finite (with the agent and the time). Broken assumptions of the theorem do not raise:
+    they are in ``Result.broken`` and make the run not guaranteed.
+    """
+    pk = pack(agents, duration, dt)
+    record_every = max(1, int(record_every))
+    _, _, core, _, _ = _load_core()
+    n, n_steps, names, N = pk.n, pk.n_steps, pk.names, len(agents)
+    X0, V0, speed_limit, guarantees = pk.X0, pk.V0, pk.speed_limit, pk.guarantees
+    pair_r = np.array([g.r for g in guarantees])
+    pair_rbar = np.array([g.r_bar for g in guarantees])
+    M = n_steps // record_every + 1 + (1 if n_steps % record_every else 0)
+    rec_t = np.zeros(M)
+    rec_x = np.zeros((M, N, n))
+    rec_v = np.zeros((M, N, n))
+    rec_u = np.zeros((M, N, n))
+    rec_s = np.zeros((M, N, 3))
+    # Event tables have a fixed capacity inside the core; when one overflows, the core
+    # says how many rows it needed and the run is repeated with that size (same numbers).
+    caps = list(pk.caps)
     cols = (core.OBS_COLS, core.SCAN_COLS, core.GAMMA_COLS, core.REGION_COLS, core.COINC_COLS)
     while True:
         tables = [np.zeros((c, k)) for c, k in zip(caps, cols, strict=True)]
         (status, status_t, status_agent, n_rec, counts, pmin, stats, XF, VF) = core.simulate(
-            behs,
-            laws,
-            kind,
-            beh_slot,
-            BP,
-            SP,
-            LP,
-            law_slot,
-            TRJ,
+            *pk.core_args,
             X0,
             V0,
             pair_r,
@@ -400,6 +422,18 @@ def simulate(
         strategy_agents=tuple(i for i, a in enumerate(agents) if a.runs_strategy),
         sampling=tuple(sorted({a.strategy.sampling for a in agents if a.runs_strategy})),
     )
+
+
+def _bare_pair(agents, a, b):
+    """A pair's r and r_bar without the theorem's conditions (for batches that skip them)."""
+    from cbca.api.guarantee import PairGuarantee
+
+    A, B = agents[a], agents[b]
+    if A.runs_strategy:
+        return PairGuarantee(a, b, "", A.strategy.r, A.strategy.r_bar, a)
+    if B.runs_strategy:
+        return PairGuarantee(a, b, "", B.strategy.r, B.strategy.r_bar, b)
+    return PairGuarantee(a, b, "", 0.0, 0.0, -1)
 
 
 def _broken(agents, stats, speed_limit, core) -> list[Broken]:

@@ -7,6 +7,7 @@ with bounded derivatives, as (4.5) needs; :func:`sup_feedforward` measures
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -19,7 +20,6 @@ from cbca.core.trajectory import (
     KIND_SPLINE,
     SPLINE_HEAD,
     SPLINE_KNOT,
-    eval_desired,
 )
 
 
@@ -153,16 +153,63 @@ Trajectory = SetPoint | Line | Circle | FigureEight | Waypoints
 
 
 def evaluate(traj: Trajectory, t: np.ndarray, n: int) -> np.ndarray:
-    """x_d, xd_d, xdd_d at times t: array (len(t), 3, n)."""
+    """x_d, xd_d, xdd_d at times t: array (len(t), 3, n).
+
+    Vectorised NumPy on the same packed row the core reads (no numba needed, so loading
+    and validating a scenario stays fast); ``tests/test_core_kernels.py`` checks it against
+    the core's own evaluation.
+    """
     row = traj.row(n)
-    out = np.empty((len(t), 3, n))
-    buf = np.empty(3 * n)
-    for k, tk in enumerate(np.asarray(t, dtype=float)):
-        eval_desired(row, float(tk), n, buf)
-        out[k] = buf.reshape(3, n)
-    return out
+    t = np.asarray(t, dtype=float)
+    out = np.zeros((len(t), 3, 3))
+    if int(row[0]) == KIND_HARMONIC:
+        out[:, 0] = row[2:5] + np.outer(t, row[5:8])
+        out[:, 1] = row[5:8]
+        for k in range(int(row[1])):
+            base = HARMONIC_HEAD + HARMONIC_TERM * k
+            w = row[base]
+            a = row[base + 1 : base + 4]
+            b = row[base + 4 : base + 7]
+            cw = np.cos(w * t)[:, None]
+            sw = np.sin(w * t)[:, None]
+            out[:, 0] += a * cw + b * sw
+            out[:, 1] += w * (-a * sw + b * cw)
+            out[:, 2] += -w * w * (a * cw + b * sw)
+        return out[:, :, :n]
+    M = int(row[1])
+    knots = row[SPLINE_HEAD:].reshape(-1, SPLINE_KNOT)[:M]
+    tk = knots[:, 0]
+    j = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, max(M - 2, 0))
+    for m in range(len(t)):
+        if M == 1 or t[m] <= tk[0]:
+            out[m, 0] = knots[0, 1:4]
+            continue
+        if t[m] >= tk[-1]:
+            out[m, 0] = knots[-1, 1:4]
+            continue
+        k0, k1 = knots[j[m]], knots[j[m] + 1]
+        h = k1[0] - k0[0]
+        s = (t[m] - k0[0]) / h
+        p0, q0, p1, q1 = k0[1:4], k0[4:7] * h, k1[1:4], k1[4:7] * h
+        out[m, 0] = (
+            (2 * s**3 - 3 * s**2 + 1) * p0
+            + (s**3 - 2 * s**2 + s) * q0
+            + (-2 * s**3 + 3 * s**2) * p1
+            + (s**3 - s**2) * q1
+        )
+        out[m, 1] = (
+            (6 * s**2 - 6 * s) * p0
+            + (3 * s**2 - 4 * s + 1) * q0
+            + (-6 * s**2 + 6 * s) * p1
+            + (3 * s**2 - 2 * s) * q1
+        ) / h
+        out[m, 2] = (
+            (12 * s - 6) * p0 + (6 * s - 4) * q0 + (-12 * s + 6) * p1 + (6 * s - 2) * q1
+        ) / (h * h)
+    return out[:, :, :n]
 
 
+@functools.lru_cache(maxsize=256)
 def sup_feedforward(traj: Trajectory, kappa: float, duration: float, n: int) -> float:
     """sup over [0, duration] of ||xdd_d + kappa xd_d||, the left side of (4.5).
 

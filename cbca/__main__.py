@@ -1,0 +1,5 @@
+"""python -m cbca: the command line."""
+
+from cbca.cli import main
+
+main()
