@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import copy
 import platform
+import resource
 import statistics
 import time
 from pathlib import Path
@@ -33,6 +34,13 @@ SCENARIO = ROOT / "scenarios" / "paper-4.6.1-noncooperative.toml"
 BOX = "agents[1].position=-15:-5"
 TARGET_SAMPLES = 10_000
 TARGET_SECONDS = 180.0
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and of its children that have ended."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
 
 
 def stages(raw: dict, keys: list[str], values: tuple, repeat: int) -> dict[str, float]:
@@ -70,13 +78,18 @@ def main() -> None:
     plan = make_plan(str(SCENARIO), SweepOptions(random=[BOX], samples=n, seed=args.seed))
     _warm_up()
     first = plan.points()[0]
-    base = stages(plan.raw, plan.keys, first, 1 if args.quick else 3)
+    c = time.process_time()
+    repeat = 1 if args.quick else 3
+    base = stages(plan.raw, plan.keys, first, repeat)
+    base_cpu = (time.process_time() - c) / repeat
     per_sample = sum(base.values())
 
+    cpu0 = _cpu()
     t = time.perf_counter()
     with LocalExecutor(jobs) as ex:
         out = run_plan(plan, ex)
     wall = time.perf_counter() - t
+    cpu = _cpu() - cpu0  # this process and its (joined) workers
     ok = sum(s.ok for s in out)
     rate = n / wall
     ideal = jobs / per_sample
@@ -95,15 +108,20 @@ def main() -> None:
     print(f"{'baseline x jobs (ideal)':<30}{'':>9}{'':>11}{ideal:>11.2f}")
     print(f"{'sweep, local process pool':<30}{n:>9}{wall:>11.1f}{rate:>11.2f}")
     print(f"ratio sweep/ideal: {rate / ideal:.2f} ({ok} of {n} samples ran)")
+    print(
+        f"CPU time: {cpu / n * 1e3:.1f} ms per sample in the sweep (baseline "
+        f"{base_cpu * 1e3:.1f} ms); on {jobs} idle cores that is {cpu / jobs:.1f} s for {n}"
+    )
     if args.quick:
         print("(quick mode: not a figure)")
         return
     est = TARGET_SAMPLES / rate
+    est_idle = TARGET_SAMPLES * cpu / n / jobs
     how = "measured" if n == TARGET_SAMPLES else f"extrapolated from {n} samples"
     verdict = "meets" if est <= TARGET_SECONDS else "misses"
     print(
-        f"{TARGET_SAMPLES:,} samples: {est:.0f} s ({how}); {verdict} the target of "
-        f"{TARGET_SECONDS:.0f} s"
+        f"{TARGET_SAMPLES:,} samples: {est:.0f} s wall ({how}; {est_idle:.0f} s from the CPU "
+        f"time on idle cores); {verdict} the target of {TARGET_SECONDS:.0f} s"
     )
 
 

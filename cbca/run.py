@@ -80,6 +80,11 @@ def _num(v: Any) -> Any:
     return v if math.isfinite(v) else None
 
 
+def _fmt(v: Any, spec: str) -> str:
+    """A number of a report as text; None stands for a non-finite value (see _num)."""
+    return "non-finite" if v is None else format(v, spec)
+
+
 def evaluate(scn, res) -> tuple[list[Check], bool, dict]:
     """The scenario's checks on a result, whether it met its expectation, the report entry."""
     checks: list[Check] = []
@@ -468,8 +473,8 @@ def junit_xml(outcomes: Sequence[Outcome]) -> str:
             if r["expected"] == "violation":
                 msg = (
                     f"expected a violation, but every pair stayed out of Omega: closest "
-                    f"{r['min_distance']:.6g} m to r = {r['r']:g} m at t = "
-                    f"{r['min_distance_time']:.4f} s"
+                    f"{_fmt(r['min_distance'], '.6g')} m to r = {_fmt(r['r'], 'g')} m at t = "
+                    f"{_fmt(r['min_distance_time'], '.4f')} s"
                 )
             else:
                 failed = [c for c in r["checks"] if not c["passed"]]

@@ -56,10 +56,14 @@ def test_batch_equals_single_runs():
         ag = copy.deepcopy(agents)
         ag[1].position = tuple(pos[b, 1])
         one = simulate(ag, 20.0, 1e-3, record_every=1000)
-        assert res.min_distance[b, 0] == one.pairs[0].min_distance
-        assert res.min_distance_time[b, 0] == one.pairs[0].min_distance_time
+        # the batch kernel is a separate (parallel) compilation of the same code: LLVM may
+        # order a few operations differently, so agreement is to rounding, not bit for bit
+        assert res.min_distance[b, 0] == pytest.approx(one.pairs[0].min_distance, abs=1e-12)
+        assert res.min_distance_time[b, 0] == pytest.approx(
+            one.pairs[0].min_distance_time, abs=1e-12
+        )
         assert res.observations[b] == len(one.observations)
-        np.testing.assert_array_equal(res.final_positions[b], one.final_positions)
+        np.testing.assert_allclose(res.final_positions[b], one.final_positions, atol=1e-9)
 
 
 def test_batch_does_not_depend_on_the_thread_count():

@@ -872,7 +872,7 @@ def _packed(monkeypatch, agents, duration, dt):
 
 
 def _fresh(args):
-    """The same arguments with fresh (zeroed) record buffers."""
+    """The same arguments with fresh (zeroed) record buffers and event tables."""
     return args[:17] + tuple(np.zeros_like(a) for a in args[17:])
 
 
@@ -901,6 +901,11 @@ def test_integrator_callable_from_njit(monkeypatch):
         rec_v,
         rec_u,
         rec_s,
+        obs,
+        scans,
+        gev,
+        rev,
+        cev,
     ):
         return core.simulate(
             behs,
@@ -925,6 +930,11 @@ def test_integrator_callable_from_njit(monkeypatch):
             rec_v,
             rec_u,
             rec_s,
+            obs,
+            scans,
+            gev,
+            rev,
+            cev,
         )
 
     args = _packed(monkeypatch, agents_462(), 10.0, 1e-2)

@@ -16,11 +16,9 @@ import copy
 import importlib.metadata as metadata
 import json
 import math
-import os
 import re
 import shlex
 import sys
-import textwrap
 import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -235,7 +233,7 @@ def test_ci_runs_the_main_job():
     assert opts[opts.index("--junit") + 1].endswith(".xml")
     flags = [w for w in opts if w.startswith("-")]
     assert sorted(flags) in (["--junit", "--report"], ["--junit", "--no-record", "--report"])
-    assert "python -m pip install --quiet -e \".[test]\" -e plugins/cbca-orbit" in ci
+    assert 'python -m pip install --quiet -e ".[test]" -e plugins/cbca-orbit' in ci
 
 
 def test_report_keys_and_no_nan(main_job):
@@ -408,7 +406,9 @@ def broken_plugin(tmp_path, monkeypatch):
             del sys.modules[mod]
 
 
-BOOM_ERROR = "importing 'cbcatest_boom:Boom' raised RuntimeError: kaboom at import (at cbcatest_boom.py:1)"
+BOOM_ERROR = (
+    "importing 'cbcatest_boom:Boom' raised RuntimeError: kaboom at import (at cbcatest_boom.py:1)"
+)
 
 
 def test_broken_plugin_appears_as_failed_and_the_rest_still_list(broken_plugin):
@@ -521,8 +521,10 @@ ERROR_CASES = {
     "missing nested key": (
         [((*_S, "mu"), _DELETE)],
         False,
-        [": agents[0].strategy.mu: missing (required: saturation level of ||ua|| and ||ud||; "
-         "the input bound is ||u|| <= 2 mu (unit mass))"],
+        [
+            ": agents[0].strategy.mu: missing (required: saturation level of ||ua|| and ||ud||; "
+            "the input bound is ||u|| <= 2 mu (unit mass))"
+        ],
     ),
     "r = 0": ([((*_S, "r"), 0.0)], True, [": agents[0].strategy.r: must be > 0, got 0.0"]),
     "r < 0": ([((*_S, "r"), -1.0)], True, [": agents[0].strategy.r: must be > 0, got -1.0"]),
@@ -536,9 +538,21 @@ ERROR_CASES = {
         True,
         [": agents[0].strategy.r: must be < R = 10.0, got 12.0"],
     ),
-    "rho = 0": ([((*_S, "rho"), 0.0)], False, [": agents[0].strategy.rho: must be in (0, 1), got 0.0"]),
-    "rho = 1": ([((*_S, "rho"), 1.0)], False, [": agents[0].strategy.rho: must be in (0, 1), got 1.0"]),
-    "rho > 1": ([((*_S, "rho"), 1.2)], False, [": agents[0].strategy.rho: must be in (0, 1), got 1.2"]),
+    "rho = 0": (
+        [((*_S, "rho"), 0.0)],
+        False,
+        [": agents[0].strategy.rho: must be in (0, 1), got 0.0"],
+    ),
+    "rho = 1": (
+        [((*_S, "rho"), 1.0)],
+        False,
+        [": agents[0].strategy.rho: must be in (0, 1), got 1.0"],
+    ),
+    "rho > 1": (
+        [((*_S, "rho"), 1.2)],
+        False,
+        [": agents[0].strategy.rho: must be in (0, 1), got 1.2"],
+    ),
     "T0 = 0": ([((*_S, "T0"), 0.0)], False, [": agents[0].strategy.T0: must be > 0, got 0.0"]),
     "T0 < 0": ([((*_S, "T0"), -0.5)], False, [": agents[0].strategy.T0: must be > 0, got -0.5"]),
     "dt = 0": ([(("dt",), 0.0)], False, [": dt: must be > 0, got 0.0"]),
@@ -804,9 +818,13 @@ def _boom(*args, **kwargs):
 def test_a_bug_in_cbca_exits_3_with_one_line(tmp_path, monkeypatch):
     monkeypatch.setattr(cbca.run, "evaluate", _boom)
     p = write(tmp_path / "s.toml", small("s"))
-    res = cli("run", p, "--no-record", "--report", tmp_path / "r.json", "--junit", tmp_path / "r.xml")
+    res = cli(
+        "run", p, "--no-record", "--report", tmp_path / "r.json", "--junit", tmp_path / "r.xml"
+    )
     assert res.exit_code == 3
-    assert res.stderr == f"cbca: internal error: {p}: internal error: RuntimeError: boom {BUG_HINT}\n"
+    assert (
+        res.stderr == f"cbca: internal error: {p}: internal error: RuntimeError: boom {BUG_HINT}\n"
+    )
     assert "Traceback" not in res.output
     assert table_rows(res.stdout)["s"][-1] == "BUG"
     (s,) = read_json(tmp_path / "r.json")["scenarios"]
@@ -823,7 +841,8 @@ def test_debug_shows_the_traceback_of_a_bug(tmp_path, monkeypatch):
     lines = res.stderr.splitlines()
     assert lines[0] == f"cbca: internal error: {p}: internal error: RuntimeError: boom {BUG_HINT}"
     assert lines[1] == "Traceback (most recent call last):"
-    assert "in run_file" in res.stderr and lines[-1] == "RuntimeError: boom"
+    assert "in run_file" in res.stderr
+    assert res.stderr.rstrip().splitlines()[-1] == "RuntimeError: boom"
 
 
 def test_invalid_wins_over_a_bug_and_a_bug_over_a_failure(tmp_path, monkeypatch):
@@ -872,10 +891,39 @@ def test_extreme_record_rates_run(tmp_path):
     for k, (rate, dt, duration) in enumerate(
         [(5e-324, 0.01, 2.0), (1e-300, 1e-10, 1e-8), (1e308, 0.01, 2.0)]
     ):
-        p = write(tmp_path / f"r{k}.toml", small(f"r{k}", record_rate=rate, dt=dt, duration=duration))
+        p = write(
+            tmp_path / f"r{k}.toml", small(f"r{k}", record_rate=rate, dt=dt, duration=duration)
+        )
         res = cli("run", p, "--out", tmp_path / "rec")
         assert res.exit_code == 0, res.output
         assert (tmp_path / "rec" / f"r{k}.rrd").is_file()
+
+
+# distances of agents ~1e200 m apart overflow: numpy warns in cbca.api (pair_guarantees
+# called by simulate without np.errstate), reported to the lead
+_OVERFLOW = pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
+
+
+@_OVERFLOW
+@pytest.mark.parametrize("expect", ["pass", "violation"])
+def test_non_finite_distance_is_null_in_the_reports(tmp_path, expect):
+    raw = small("far", expect=expect)
+    raw["agents"][1]["position"] = [1e200, 0.0]
+    p = write(tmp_path / "far.toml", raw)
+    rep, xml = tmp_path / "r.json", tmp_path / "r.xml"
+    res = cli("run", p, "--no-record", "--report", rep, "--junit", xml)
+    assert res.exit_code == (0 if expect == "pass" else 1), res.output
+    (s,) = read_json(rep)["scenarios"]
+    assert s["min_distance"] is None and s["pairs"][0]["min_distance"] is None
+    assert table_rows(res.stdout)["far"][2] == "-"
+    failure = ET.parse(xml).getroot().find("testcase").find("failure")
+    if expect == "pass":
+        assert failure is None
+    else:
+        assert failure.get("message") == (
+            "expected a violation, but every pair stayed out of Omega: closest non-finite m "
+            f"to r = 3.75 m at t = {s['min_distance_time']:.4f} s"
+        )
 
 
 # -- new, schema -------------------------------------------------------------------------------
@@ -941,15 +989,21 @@ _KEY_PATH = rf"{_SEG}(?:\.{_SEG})*"
 FUZZ_STEPS = 100
 
 
+def _blame(path: Path) -> re.Pattern:
+    """An error line naming the line and column, or the key path, at fault."""
+    return re.compile(
+        rf"{re.escape(str(path))}(?::\d+:\d+: TOML syntax error: \S.*|: {_KEY_PATH}: \S.*)"
+    )
+
+
 def check_cli(path: Path, *args: str) -> int:
     """Run a command on a fuzzed file and check the rules; return its exit code."""
     res = cli(*args)
     assert "Traceback" not in res.output
     assert res.exit_code in (0, 1, 2), res.output
-    blame = re.compile(
-        rf"{re.escape(str(path))}(?::\d+:\d+: TOML syntax error: \S.*|: {_KEY_PATH}: \S.*)"
-    )
-    errors = [ln for ln in res.stderr.splitlines() if not ln.startswith("warning: ")]
+    blame = _blame(path)
+    # lines end at "\n" only (a "\r" inside a quoted agent name does not end one)
+    errors = [ln for ln in res.stderr.split("\n") if ln and not ln.startswith("warning: ")]
     if res.exit_code == 2:
         assert errors, res.output
         for ln in errors:
@@ -981,7 +1035,11 @@ def fuzz_file(path: Path, raw: dict | str | bytes) -> tuple[int, int] | None:
     write(path, text)
     v = check_cli(path, "validate", path)
     write(path, short)
-    r = check_cli(path, "run", path, "--no-record")
+    rep, xml = path.with_suffix(".json"), path.with_suffix(".xml")
+    r = check_cli(path, "run", path, "--no-record", "--report", rep, "--junit", xml)
+    (s,) = read_json(rep)["scenarios"]  # no NaN or Infinity
+    assert s["passed"] is (r == 0)
+    assert len(list(ET.parse(xml).getroot().iter("testcase"))) == 1
     return v, r
 
 
@@ -1062,8 +1120,8 @@ def mutations(draw, base: dict):
         op = draw(st.sampled_from(["delete", "set", "scale", "add"]))
         if op == "delete":
             del parent[key]
-        elif op == "set":
-            parent[key] = draw(_scalars)
+        elif op == "set":  # a copy: _WEIRD's lists and tables must stay as they are
+            parent[key] = copy.deepcopy(draw(_scalars))
         elif op == "scale":
             v = parent[key]
             if isinstance(v, int | float) and not isinstance(v, bool):
@@ -1071,18 +1129,19 @@ def mutations(draw, base: dict):
         else:
             v = parent[key]
             if isinstance(v, dict):
-                v[draw(st.sampled_from(_KEYS) | st.text(min_size=1, max_size=6))] = draw(_scalars)
+                k = draw(st.sampled_from(_KEYS) | st.text(min_size=1, max_size=6))
+                v[k] = copy.deepcopy(draw(_scalars))
     return raw
 
 
 _FUZZ = settings(
-    max_examples=10,
+    max_examples=30,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-    database=None,
 )
 
 
+@_OVERFLOW
 @pytest.mark.parametrize("name", [p.name for p in SHIPPED])
 def test_fuzz_mutated_shipped_scenarios(tmp_path, name):
     base = shipped(name)
@@ -1110,13 +1169,15 @@ _values = st.recursive(
 )
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@_OVERFLOW
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(doc=st.dictionaries(st.sampled_from(_KEYS) | st.text(max_size=8), _values, max_size=12))
 def test_fuzz_random_documents(doc, fuzz_dir):
     fuzz_file(fuzz_dir / "doc.toml", doc)
 
 
-@settings(max_examples=40, deadline=None)
+@_OVERFLOW
+@settings(max_examples=60, deadline=None)
 @given(text=st.text(max_size=200) | st.binary(max_size=200))
 def test_fuzz_random_text(text, fuzz_dir):
     fuzz_file(fuzz_dir / "text.toml", text)
@@ -1127,11 +1188,13 @@ def fuzz_dir(tmp_path_factory):
     return tmp_path_factory.mktemp("fuzz")
 
 
-def test_fuzz_helpers_keep_errors_honest(tmp_path):
-    # a file whose error names neither a line nor a key would fail check_cli
-    p = write(tmp_path / "f.toml", small("f", durration=1.0))
-    assert check_cli(p, "validate", p) == 2
-    p = write(tmp_path / "f.toml", textwrap.dedent(template("f")))
-    assert fuzz_file(p, tomllib.loads(template("f"))) == (0, 0)
+def test_fuzz_blame_pattern():
+    p = Path("/tmp/x/f.toml")
+    blame = _blame(p)
+    assert blame.fullmatch(f"{p}: agents[1].params.speed: must be a number, got str 'fast'")
+    assert blame.fullmatch(f'{p}: agents[0]."two words": unknown key (allowed: name)')
+    assert blame.fullmatch(f"{p}:3:1: TOML syntax error: Invalid value")
+    assert not blame.fullmatch(f"{p}: cannot read: Permission denied")
+    assert not blame.fullmatch("Usage: cbca run [OPTIONS] FILES...")
     assert shortened({"duration": 60.0, "dt": 1e-3})["duration"] == pytest.approx(0.1)
-    assert os.path.exists(p)
+    assert shortened({"duration": 0.05, "dt": 1e-3})["duration"] == 0.05

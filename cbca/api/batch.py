@@ -69,8 +69,7 @@ def simulate_batch(
         V0s = np.ascontiguousarray(velocities, dtype=float)
     if not (np.all(np.isfinite(X0s)) and np.all(np.isfinite(V0s))):
         raise ValueError("initial positions and velocities must be finite")
-    pair_r = np.array([g.r for g in pk.guarantees])
-    pair_rbar = np.array([g.r_bar for g in pk.guarantees])
+    pair_r, pair_rbar = pk.pair_r, pk.pair_rbar
     P = len(pair_r)
     caps = np.array(pk.caps, dtype=np.int64)
     while True:
@@ -105,7 +104,7 @@ def simulate_batch(
             f"{len(bad)} runs stopped with a non-finite state (first: run {int(bad[0])})"
         )
     names = pk.names
-    pairs = [(names[g.a], names[g.b]) for g in pk.guarantees]
+    pairs = [(names[a], names[b]) for a, b in zip(pk.pair_a, pk.pair_b, strict=True)]
     return BatchResult(
         names=names,
         pairs=pairs,

@@ -81,3 +81,59 @@ def example_462(sampling: str = "chapter", **changes) -> list[Agent]:
         "y", (20.0, 20.0), desired=SetPoint((-20.0, -20.0)), strategy=sy, behaviour=Cooperative()
     )
     return [x, y]
+
+
+# -- the antipodal circle swap (RVO2's "Circle" example), for crowds -------------------------
+
+#: RVO2's Circle example: 250 agents on a circle of radius 200 m swap to the antipodes;
+#: agent radius 1.5 m, max speed 2 m/s, neighbour distance 15 m (its time step 0.25 s; the
+#: benchmark runs both at dt = 0.01 s). cbca keeps the ring spacing of that example
+#: (2 pi 200/250 = 5.03 m) for every N, so the circle grows with N, and avoids with the
+#: chapter's law: eta_x = eta_y = 2 m/s, R = 15 m, r = 3 m (two 1.5 m discs touching).
+CIRCLE_SPACING = 2 * math.pi * 200.0 / 250
+CIRCLE_SPEED = 2.0
+CIRCLE_R = 15.0
+CIRCLE_r = 3.0
+
+
+def circle_swap_strategy(sampling: str = "corrected") -> Strategy:
+    """The cooperative design every agent of the circle swap uses (theta from (4.21))."""
+    from cbca.design.optimum import min_theta
+
+    mu, eta, T0, rho = 20.0, CIRCLE_SPEED, 0.25, 0.8
+    theta = min_theta(CIRCLE_r, mu=mu, eta_x=eta, eta_y=eta, rho=rho, cooperative=True, mu_y=mu)
+    theta = math.ceil(theta * 1e4) / 1e4  # just above the bound of (4.21)
+    return Strategy(
+        mu=mu,
+        eta_x=eta,
+        R=CIRCLE_R,
+        T0=T0,
+        rho=rho,
+        eta_y=eta,
+        r=CIRCLE_r,
+        theta=theta,
+        kappa_g=mu / 10.0,
+        mu_g=mu,
+        sampling=sampling,
+        deadlock=True,
+        epsilon=0.8,
+        sigma=2.0,
+    )
+
+
+def circle_radius(N: int) -> float:
+    return N * CIRCLE_SPACING / (2 * math.pi)
+
+
+def circle_swap(N: int, sampling: str = "corrected") -> list[Agent]:
+    """N cooperative agents evenly on a circle, each with x_d the antipodal point."""
+    s = circle_swap_strategy(sampling)
+    rad = circle_radius(N)
+    agents = []
+    for k in range(N):
+        a = 2 * math.pi * k / N
+        p = (rad * math.cos(a), rad * math.sin(a))
+        agents.append(
+            Agent(f"a{k}", p, desired=SetPoint((-p[0], -p[1])), strategy=s, behaviour=Cooperative())
+        )
+    return agents

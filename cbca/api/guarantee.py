@@ -10,6 +10,7 @@ for it, (4.5) broken along the way, a speed above eta_x).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,11 +19,11 @@ from cbca.api.model import Agent
 from cbca.api.trajectories import sup_feedforward
 from cbca.design.conditions import (
     Condition,
-    chapter_conditions,
     initial_conditions,
     sampling_conditions,
     tracking_conditions,
 )
+from cbca.design.conditions import chapter_conditions as _chapter_conditions
 
 
 @dataclass
@@ -48,6 +49,15 @@ class PairGuarantee:
         return self.chapter_conditions_hold and all(c.holds for c in self.extra) and not self.notes
 
 
+@functools.lru_cache(maxsize=4096)
+def _chapter_cached(**kw) -> list[Condition]:
+    return _chapter_conditions(**kw)
+
+
+def chapter_conditions(**kw) -> list[Condition]:
+    return list(_chapter_cached(**kw))
+
+
 def _same_design(s, t) -> bool:
     keys = ("R", "T0", "rho", "r", "theta")
     return all(
@@ -56,13 +66,21 @@ def _same_design(s, t) -> bool:
 
 
 def _tracking(agent: Agent, duration: float, n: int) -> list[Condition]:
-    s = agent.strategy
-    sup = sup_feedforward(agent.desired, s.kappa, duration, n)
+    return list(_tracking_of(agent.strategy, agent.desired, duration, n))
+
+
+@functools.lru_cache(maxsize=4096)
+def _tracking_of(s, desired, duration: float, n: int) -> list[Condition]:
+    sup = sup_feedforward(desired, s.kappa, duration, n)
     return tracking_conditions(mu=s.mu, mu_g=s.mu_g, sup_xdd_plus_kappa_xd=sup)
 
 
 def _sampling(agent: Agent, distance: float, cooperative: bool) -> list[Condition]:
-    s = agent.strategy
+    return list(_sampling_of(agent.strategy, distance, cooperative))
+
+
+@functools.lru_cache(maxsize=65536)
+def _sampling_of(s, distance: float, cooperative: bool) -> list[Condition]:
     return sampling_conditions(
         s.sampling,
         eta_x=s.eta_x,
@@ -80,13 +98,22 @@ def _sampling(agent: Agent, distance: float, cooperative: bool) -> list[Conditio
     )
 
 
-def pair_guarantees(agents: list[Agent], duration: float) -> list[PairGuarantee]:
-    """One :class:`PairGuarantee` per unordered pair (a < b), in pair order."""
+def pair_guarantees(
+    agents: list[Agent], duration: float, pairs: list[tuple[int, int]] | None = None
+) -> list[PairGuarantee]:
+    """One :class:`PairGuarantee` per unordered pair (a < b), in pair order.
+
+    ``pairs`` restricts the list to those pairs (crowds: only the pairs that met). The
+    conditions are memoised by their inputs, so agents that share a design cost one
+    evaluation, not one per pair.
+    """
     n = len(agents[0].position)
     out = []
     N = len(agents)
-    for a in range(N):
-        for b in range(a + 1, N):
+    if pairs is None:
+        pairs = [(a, b) for a in range(N) for b in range(a + 1, N)]
+    for a, b in pairs:
+        if True:
             A, B = agents[a], agents[b]
             d0 = float(np.linalg.norm(np.subtract(A.position, B.position)))
             if not (A.runs_strategy or B.runs_strategy):

@@ -207,8 +207,12 @@ class Packed:
     X0: np.ndarray
     V0: np.ndarray
     speed_limit: np.ndarray
-    guarantees: list
+    guarantees: list | None  # PairGuarantee per pair, or None when not asked for
     caps: list
+    pair_a: np.ndarray  # (P,) first agent of each pair, in the core's pair order
+    pair_b: np.ndarray  # (P,)
+    pair_r: np.ndarray  # (P,) avoidance radius of each pair (0: no strategy agent)
+    pair_rbar: np.ndarray  # (P,)
 
 
 def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = True) -> Packed:
@@ -295,11 +299,15 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
     X0 = np.array([a.position for a in agents], dtype=float)
     V0 = np.array([a.velocity for a in agents], dtype=float)
 
-    guarantees_list = (
-        pair_guarantees(agents, duration)
-        if guarantees
-        else [_bare_pair(agents, a, b) for a in range(N) for b in range(a + 1, N)]
-    )
+    guarantees_list = pair_guarantees(agents, duration) if guarantees else None
+    # each pair's r and r_bar: those of its first strategy agent (the same design for 4.3)
+    pa, pb = np.triu_indices(N, k=1)
+    strat = np.array([a.runs_strategy for a in agents])
+    r_of = np.array([a.strategy.r if a.runs_strategy else 0.0 for a in agents])
+    rb_of = np.array([a.strategy.r_bar if a.runs_strategy else 0.0 for a in agents])
+    first = np.where(strat[pa], pa, pb)
+    pair_r = np.where(strat[pa] | strat[pb], r_of[first], 0.0)
+    pair_rbar = np.where(strat[pa] | strat[pb], rb_of[first], 0.0)
 
     n_obs_pairs = sum(1 for a in agents if a.runs_strategy) * (N - 1)
     T_min = min([a.strategy.T0 for a in agents if a.runs_strategy] or [1.0])
@@ -313,7 +321,21 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
         16,
     ]
     core_args = (behs, laws, kind, beh_slot, BP, SP, LP, law_slot, TRJ)
-    return Packed(n, n_steps, names, core_args, X0, V0, speed_limit, guarantees_list, caps)
+    return Packed(
+        n,
+        n_steps,
+        names,
+        core_args,
+        X0,
+        V0,
+        speed_limit,
+        guarantees_list,
+        caps,
+        pa.astype(np.int64),
+        pb.astype(np.int64),
+        pair_r,
+        pair_rbar,
+    )
 
 
 def simulate(
@@ -330,13 +352,14 @@ def simulate(
     finite (with the agent and the time). Broken assumptions of the theorem do not raise:
     they are in ``Result.broken`` and make the run not guaranteed.
     """
-    pk = pack(agents, duration, dt)
-    record_every = max(1, int(record_every))
     _, _, core, _, _ = _load_core()
+    crowd = len(agents) > core.CELL_MIN_AGENTS
+    # crowds: the theorem's conditions only for the pairs that meet (after the run)
+    pk = pack(agents, duration, dt, guarantees=not crowd)
+    record_every = max(1, int(record_every))
     n, n_steps, names, N = pk.n, pk.n_steps, pk.names, len(agents)
     X0, V0, speed_limit, guarantees = pk.X0, pk.V0, pk.speed_limit, pk.guarantees
-    pair_r = np.array([g.r for g in guarantees])
-    pair_rbar = np.array([g.r_bar for g in guarantees])
+    pair_r, pair_rbar = pk.pair_r, pk.pair_rbar
     M = n_steps // record_every + 1 + (1 if n_steps % record_every else 0)
     rec_t = np.zeros(M)
     rec_x = np.zeros((M, N, n))
@@ -376,8 +399,16 @@ def simulate(
             f"t = {status_t:.6g} s"
         )
     broken = _broken(agents, stats, speed_limit, core)
+    if crowd:
+        met = np.flatnonzero(np.isfinite(pmin[:, 0])).tolist()
+        full = pair_guarantees(
+            agents, duration, pairs=[(int(pk.pair_a[p]), int(pk.pair_b[p])) for p in met]
+        )
+        indexed = list(zip(met, full, strict=True))
+    else:
+        indexed = list(enumerate(guarantees))
     pairs = []
-    for p, g in enumerate(guarantees):
+    for p, g in indexed:
         A, B = names[g.a], names[g.b]
         dmin, tmin = float(pmin[p, 0]), float(pmin[p, 1])
         involved = [x for x in broken if x.agent in (A, B) or (x.kind == "speed")]
@@ -422,18 +453,6 @@ def simulate(
         strategy_agents=tuple(i for i, a in enumerate(agents) if a.runs_strategy),
         sampling=tuple(sorted({a.strategy.sampling for a in agents if a.runs_strategy})),
     )
-
-
-def _bare_pair(agents, a, b):
-    """A pair's r and r_bar without the theorem's conditions (for batches that skip them)."""
-    from cbca.api.guarantee import PairGuarantee
-
-    A, B = agents[a], agents[b]
-    if A.runs_strategy:
-        return PairGuarantee(a, b, "", A.strategy.r, A.strategy.r_bar, a)
-    if B.runs_strategy:
-        return PairGuarantee(a, b, "", B.strategy.r, B.strategy.r_bar, b)
-    return PairGuarantee(a, b, "", 0.0, 0.0, -1)
 
 
 def _broken(agents, stats, speed_limit, core) -> list[Broken]:

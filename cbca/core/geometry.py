@@ -8,6 +8,22 @@ from cbca.core._jit import jit
 
 
 @jit(_nrt=False)
+def _norm2_at(s, p0, q0, p1, q1, H, n):
+    """||P(s)||^2 of the cubic Hermite relative path."""
+    s2 = s * s
+    s3 = s2 * s
+    h00 = 2 * s3 - 3 * s2 + 1
+    h10 = s3 - 2 * s2 + s
+    h01 = -2 * s3 + 3 * s2
+    h11 = s3 - s2
+    dd = 0.0
+    for a in range(n):
+        P = h00 * p0[a] + h10 * H * q0[a] + h01 * p1[a] + h11 * H * q1[a]
+        dd += P * P
+    return dd
+
+
+@jit(_nrt=False)
 def closest_approach(p0, q0, p1, q1, H):
     """Minimum of ||P(s)|| over s in [0, 1] and the s where it is attained.
 
@@ -44,13 +60,20 @@ def closest_approach(p0, q0, p1, q1, H):
         if not (g0 < 0.0 and g1 > 0.0):
             return best, best_s
         s = 0.5
-    for _ in range(6):
+    # A coarse scan first: where the step's bend (|a| H^2 / 2) is comparable to the distance
+    # itself, the chord's minimiser can sit where ||P||^2 is concave and Newton would stall.
+    best_grid = 1e300
+    for k in range(17):
+        sk = k / 16.0
+        v = _norm2_at(sk, p0, q0, p1, q1, H, n)
+        if v < best_grid:
+            best_grid = v
+            s = sk
+    v = _norm2_at(min(1.0, max(0.0, -cp / cc)), p0, q0, p1, q1, H, n)
+    if v < best_grid:
+        s = min(1.0, max(0.0, -cp / cc))
+    for _ in range(8):
         s2 = s * s
-        s3 = s2 * s
-        h00 = 2 * s3 - 3 * s2 + 1
-        h10 = s3 - 2 * s2 + s
-        h01 = -2 * s3 + 3 * s2
-        h11 = s3 - s2
         d00 = 6 * s2 - 6 * s
         d10 = 3 * s2 - 4 * s + 1
         d01 = -6 * s2 + 6 * s
@@ -59,6 +82,11 @@ def closest_approach(p0, q0, p1, q1, H):
         e10 = 6 * s - 4
         e01 = -12 * s + 6
         e11 = 6 * s - 2
+        s3 = s2 * s
+        h00 = 2 * s3 - 3 * s2 + 1
+        h10 = s3 - 2 * s2 + s
+        h01 = -2 * s3 + 3 * s2
+        h11 = s3 - s2
         g = 0.0
         gp = 0.0
         for a in range(n):

@@ -104,6 +104,7 @@ STATUS_OK = 0
 STATUS_NONFINITE = 1
 
 _EPS_T = 1e-12  # two instants closer than this (s) are the same instant
+CELL_MIN_AGENTS = 64  # above this many agents, pair minima use a cell grid
 
 
 @jit(_nrt=False)
@@ -248,6 +249,106 @@ def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, f
     u1 = w * ud1 + ua1 - kappa * v1
     u2 = w * ud2 + ua2 - kappa * v2
     return u0, u1, u2, nua, hg, ff, coinc
+
+
+@jit(_nrt=False)
+def _pair_step(
+    p,
+    a_,
+    b_,
+    tc,
+    dt,
+    n,
+    prevX,
+    prevQ,
+    X,
+    K1X,
+    p0,
+    q0,
+    p1,
+    q1,
+    pmin,
+    region,
+    pair_r,
+    pair_rbar,
+    rev,
+    n_rev,
+    row5,
+):
+    """Closest approach of pair p = (a_, b_) over the step that ended at tc, and its
+    entries into and exits from W and Omega; returns the region-table count."""
+    d2 = 0.0
+    for c in range(n):
+        p0[c] = prevX[a_, c] - prevX[b_, c]
+        q0[c] = prevQ[a_, c] - prevQ[b_, c]
+        p1[c] = X[a_, c] - X[b_, c]
+        q1[c] = K1X[a_, c] - K1X[b_, c]
+        d2 += p1[c] * p1[c]
+    d_end = math.sqrt(d2)
+    dm, sm = closest_approach(p0, q0, p1, q1, dt)
+    tm = tc - dt + sm * dt
+    if dm < pmin[p, 0]:
+        pmin[p, 0] = dm
+        pmin[p, 1] = tm
+    rr = pair_r[p]
+    if rr > 0.0:
+        rb = pair_rbar[p]
+        new_reg = _region(d_end, rr, rb)
+        old = region[p]
+        deepest = max(old, max(new_reg, _region(dm, rr, rb)))
+        if deepest != old or new_reg != old:
+            d_start = 0.0
+            for c in range(n):
+                d_start += p0[c] * p0[c]
+            d_start = math.sqrt(d_start)
+            for lvl in range(old + 1, deepest + 1):
+                thr = rb if lvl == 1 else rr
+                row5[0] = _cross(tc - dt, d_start, tm, dm, thr)
+                row5[1] = a_
+                row5[2] = b_
+                row5[3] = lvl
+                row5[4] = dm
+                n_rev = _put(rev, n_rev, row5)
+            for lvl in range(deepest, new_reg, -1):
+                thr = rb if lvl == 1 else rr
+                row5[0] = _cross(tm, dm, tc, d_end, thr)
+                row5[1] = a_
+                row5[2] = b_
+                row5[3] = -lvl
+                row5[4] = d_end
+                n_rev = _put(rev, n_rev, row5)
+            region[p] = new_reg
+    return n_rev
+
+
+@jit(_nrt=False)
+def _build_grid(X, n, cut, cij, key, count, start, order):
+    """Bin the agents into cubic cells of side ``cut`` (a hashed counting sort)."""
+    N = X.shape[0]
+    Hs = count.shape[0]
+    for h in range(Hs):
+        count[h] = 0
+    for i in range(N):
+        ix = int(math.floor(X[i, 0] / cut))
+        iy = int(math.floor(X[i, 1] / cut))
+        iz = int(math.floor(X[i, 2] / cut)) if n == 3 else 0
+        cij[i, 0] = ix
+        cij[i, 1] = iy
+        cij[i, 2] = iz
+        h = ((ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)) & (Hs - 1)
+        key[i] = h
+        count[h] += 1
+    acc = 0
+    for h in range(Hs):
+        start[h] = acc
+        acc += count[h]
+    start[Hs] = acc
+    for h in range(Hs):
+        count[h] = 0
+    for i in range(N):
+        h = key[i]
+        order[start[h] + count[h]] = i
+        count[h] += 1
 
 
 @jit(_nrt=False)
@@ -631,6 +732,19 @@ def simulate(
     row4 = np.zeros(GAMMA_COLS)
     row3 = np.zeros(3)
 
+    cut = 0.0
+    for i in range(N):
+        if kind[i] == KIND_STRATEGY:
+            cut = max(cut, scan_radius[i])
+    cut = cut + 1.0 if cut > 0.0 else 1e300
+    Hs = 1
+    while Hs < 2 * N:
+        Hs *= 2
+    cij = np.zeros((N, 3), dtype=np.int64)
+    gkey = np.zeros(N, dtype=np.int64)
+    gcount = np.zeros(Hs, dtype=np.int64)
+    gstart = np.zeros(Hs + 1, dtype=np.int64)
+    gorder = np.zeros(N, dtype=np.int64)
     pmin = np.empty((P, 2))
     region = np.zeros(P, dtype=np.int64)
     stats = np.zeros((N, N_AS))
@@ -645,7 +759,7 @@ def simulate(
                 dd = X[a_, c] - X[b_, c]
                 d2 += dd * dd
             d = math.sqrt(d2)
-            pmin[p, 0] = d
+            pmin[p, 0] = d if (N <= CELL_MIN_AGENTS or d < cut) else np.inf
             pmin[p, 1] = 0.0
             if pair_r[p] > 0.0:
                 region[p] = _region(d, pair_r[p], pair_rbar[p])
@@ -820,52 +934,83 @@ def simulate(
                     stats[i, AS_T_45_EXCEED] = tc
 
         # ---- closest approach over the step that ended at tc ----
+        # Every pair while N <= CELL_MIN_AGENTS; beyond that only the pairs in the same or
+        # adjacent cells of side ``cut`` (the largest detection radius): their minima are
+        # exact below cut, and a pair that never comes within cut keeps +inf.
         if s > 0:
-            p = 0
-            for a_ in range(N):
-                for b_ in range(a_ + 1, N):
-                    d2 = 0.0
-                    for c in range(n):
-                        p0[c] = prevX[a_, c] - prevX[b_, c]
-                        q0[c] = prevQ[a_, c] - prevQ[b_, c]
-                        p1[c] = X[a_, c] - X[b_, c]
-                        q1[c] = K1X[a_, c] - K1X[b_, c]
-                        d2 += p1[c] * p1[c]
-                    d_end = math.sqrt(d2)
-                    dm, sm = closest_approach(p0, q0, p1, q1, dt)
-                    tm = tc - dt + sm * dt
-                    if dm < pmin[p, 0]:
-                        pmin[p, 0] = dm
-                        pmin[p, 1] = tm
-                    rr = pair_r[p]
-                    if rr > 0.0:
-                        rb = pair_rbar[p]
-                        new_reg = _region(d_end, rr, rb)
-                        old = region[p]
-                        deepest = max(old, max(new_reg, _region(dm, rr, rb)))
-                        if deepest != old or new_reg != old:
-                            d_start = 0.0
-                            for c in range(n):
-                                d_start += p0[c] * p0[c]
-                            d_start = math.sqrt(d_start)
-                            for lvl in range(old + 1, deepest + 1):
-                                thr = rb if lvl == 1 else rr
-                                row5[0] = _cross(tc - dt, d_start, tm, dm, thr)
-                                row5[1] = a_
-                                row5[2] = b_
-                                row5[3] = lvl
-                                row5[4] = dm
-                                n_rev = _put(rev, n_rev, row5)
-                            for lvl in range(deepest, new_reg, -1):
-                                thr = rb if lvl == 1 else rr
-                                row5[0] = _cross(tm, dm, tc, d_end, thr)
-                                row5[1] = a_
-                                row5[2] = b_
-                                row5[3] = -lvl
-                                row5[4] = d_end
-                                n_rev = _put(rev, n_rev, row5)
-                            region[p] = new_reg
-                    p += 1
+            if N <= CELL_MIN_AGENTS:
+                p = 0
+                for a_ in range(N):
+                    for b_ in range(a_ + 1, N):
+                        n_rev = _pair_step(
+                            p,
+                            a_,
+                            b_,
+                            tc,
+                            dt,
+                            n,
+                            prevX,
+                            prevQ,
+                            X,
+                            K1X,
+                            p0,
+                            q0,
+                            p1,
+                            q1,
+                            pmin,
+                            region,
+                            pair_r,
+                            pair_rbar,
+                            rev,
+                            n_rev,
+                            row5,
+                        )
+                        p += 1
+            else:
+                _build_grid(X, n, cut, cij, gkey, gcount, gstart, gorder)
+                Hs = gcount.shape[0]
+                zr = 1 if n == 3 else 0
+                for a_ in range(N):
+                    for dx in range(-1, 2):
+                        for dy in range(-1, 2):
+                            for dz in range(-zr, zr + 1):
+                                jx = cij[a_, 0] + dx
+                                jy = cij[a_, 1] + dy
+                                jz = cij[a_, 2] + dz
+                                h = ((jx * 73856093) ^ (jy * 19349663) ^ (jz * 83492791)) & (Hs - 1)
+                                for m2 in range(gstart[h], gstart[h + 1]):
+                                    b_ = gorder[m2]
+                                    if (
+                                        b_ <= a_
+                                        or cij[b_, 0] != jx
+                                        or cij[b_, 1] != jy
+                                        or cij[b_, 2] != jz
+                                    ):
+                                        continue
+                                    p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
+                                    n_rev = _pair_step(
+                                        p,
+                                        a_,
+                                        b_,
+                                        tc,
+                                        dt,
+                                        n,
+                                        prevX,
+                                        prevQ,
+                                        X,
+                                        K1X,
+                                        p0,
+                                        q0,
+                                        p1,
+                                        q1,
+                                        pmin,
+                                        region,
+                                        pair_r,
+                                        pair_rbar,
+                                        rev,
+                                        n_rev,
+                                        row5,
+                                    )
 
         # ---- record ----
         if s % record_every == 0 or s == n_steps:
@@ -946,6 +1091,14 @@ def simulate(
                 Qn[i, c] = Vn[i, c] if kind[i] == KIND_STRATEGY else K4X[i, c]
 
         # ---- pass 2: strategy agents with sample instants inside the step, split there ----
+        vstep = 0.0  # the largest speed at either end of the step
+        for i in range(N):
+            v1 = 0.0
+            v2 = 0.0
+            for c in range(n):
+                v1 += K1X[i, c] * K1X[i, c]
+                v2 += Qn[i, c] * Qn[i, c]
+            vstep = max(vstep, math.sqrt(max(v1, v2)))
         for m in range(n_strat):
             i = strat[m]
             te = _next_event(i, far_next, trk_next, ntrk)
@@ -968,16 +1121,28 @@ def simulate(
                 # everyone's position at te: i's own from its split path, the others' from
                 # their Hermite paths over the step
                 fr = (te - tc) / H
+                reach = scan_radius[i] + 2.0 * vstep * H + 1e-9
                 for j in range(N):
                     if j == i:
                         for c in range(n):
                             pos[j, c] = Xn[i, c]
                         for c in range(n, 3):
                             pos[j, c] = 0.0
-                    else:
-                        _position_at(j, fr, X, K1X, Xn, Qn, H, n, y3)
-                        for c in range(3):
-                            pos[j, c] = y3[c]
+                        continue
+                    # agents beyond reach at the step's start are beyond range at te too:
+                    # their start positions do (no Hermite path needed)
+                    dj = 0.0
+                    for c in range(n):
+                        dj += (X[i, c] - X[j, c]) ** 2
+                    if is_trk[i, j] == 0 and dj > reach * reach:
+                        for c in range(n):
+                            pos[j, c] = X[j, c]
+                        for c in range(n, 3):
+                            pos[j, c] = 0.0
+                        continue
+                    _position_at(j, fr, X, K1X, Xn, Qn, H, n, y3)
+                    for c in range(3):
+                        pos[j, c] = y3[c]
                 n_obs, n_scan = _observe(
                     i,
                     te,

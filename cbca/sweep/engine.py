@@ -1267,6 +1267,7 @@ def run_sweep(path: str, options: SweepOptions, progress: Progress | None = None
                 what="falsifier's finding",
             )
             summary.setdefault("falsify_files", []).append(str(p))
+        lines.append(f"each grid point's finding: {', '.join(summary.get('falsify_files', []))}")
     if options.falsify:
         summary["findings"] = [_finding_dict(plan, f) for f in findings]
     text = format_summary(plan, samples, summary)
