@@ -1176,7 +1176,8 @@ def run_sweep(path: str, options: SweepOptions, progress: Progress | None = None
     Raises
     ------
     ScenarioError, SpecError, SchedulerError, PlotError
-        Bad input, before any sample runs (the plot's errors after, with the table written).
+        Bad input, before any sample runs (a plot that cannot be drawn afterwards is a line
+        of the summary, not an error).
     """
     import json
 
@@ -1229,6 +1230,7 @@ def run_sweep(path: str, options: SweepOptions, progress: Progress | None = None
 
         w = min(samples, key=objective)  # the best counterexample candidate
         w = w if w.ok else None
+    summary["worst"] = _sample_dict(plan.keys, w)
     if w is not None:
         if w.guaranteed_violation:
             what = "violation of the guarantee"
