@@ -278,19 +278,28 @@ def _pair_step(
     """Closest approach of pair p = (a_, b_) over the step that ended at tc, and its
     entries into and exits from W and Omega; returns the region-table count."""
     d2 = 0.0
+    d2s = 0.0
+    v2 = 0.0
     for c in range(n):
         p0[c] = prevX[a_, c] - prevX[b_, c]
         q0[c] = prevQ[a_, c] - prevQ[b_, c]
         p1[c] = X[a_, c] - X[b_, c]
         q1[c] = K1X[a_, c] - K1X[b_, c]
         d2 += p1[c] * p1[c]
+        d2s += p0[c] * p0[c]
+        v2 += max(q0[c] * q0[c], q1[c] * q1[c])
+    # Within the step the pair stays within 2 dt * max end speed of the nearer end: if
+    # that cannot beat its minimum so far nor reach W, the step needs no closer look.
+    lower = math.sqrt(min(d2, d2s)) - 2.0 * dt * math.sqrt(v2)
+    rr = pair_r[p]
+    if lower > pmin[p, 0] and (rr <= 0.0 or (region[p] == 0 and lower > pair_rbar[p])):
+        return n_rev
     d_end = math.sqrt(d2)
     dm, sm = closest_approach(p0, q0, p1, q1, dt)
     tm = tc - dt + sm * dt
     if dm < pmin[p, 0]:
         pmin[p, 0] = dm
         pmin[p, 1] = tm
-    rr = pair_r[p]
     if rr > 0.0:
         rb = pair_rbar[p]
         new_reg = _region(d_end, rr, rb)
