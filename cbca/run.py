@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import re
 import sys
 import traceback
 from collections.abc import Callable, Sequence
@@ -449,6 +450,26 @@ def report_json(outcomes: Sequence[Outcome]) -> dict:
     }
 
 
+# XML 1.0 cannot carry most control characters (a scenario name may hold any): \xNN instead
+_NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+
+
+def _xml_safe(text: str) -> str:
+    def sub(m: re.Match) -> str:
+        c = ord(m.group())
+        return f"\\x{c:02x}" if c < 0x100 else f"\\u{c:04x}"
+
+    return _NOT_XML.sub(sub, text)
+
+
+def _attr(text: str) -> str:
+    return quoteattr(_xml_safe(text))
+
+
+def _text(text: str) -> str:
+    return escape(_xml_safe(text))
+
+
 def junit_xml(outcomes: Sequence[Outcome]) -> str:
     """JUnit XML, one test case per scenario; failures say which pair came how close."""
     fails = sum(1 for o in outcomes if o.status == "ran" and not o.passed)
@@ -460,13 +481,13 @@ def junit_xml(outcomes: Sequence[Outcome]) -> str:
     for o in outcomes:
         name = o.name or Path(o.file).stem
         out.append(
-            f"  <testcase classname={quoteattr('cbca.' + Path(o.file).stem)} "
-            f"name={quoteattr(name)} file={quoteattr(o.file)}>"
+            f"  <testcase classname={_attr('cbca.' + Path(o.file).stem)} "
+            f"name={_attr(name)} file={_attr(o.file)}>"
         )
         if o.status != "ran":
             out.append(
-                f"    <error type={quoteattr(o.status)} message={quoteattr(o.message)}>"
-                f"{escape(o.message)}</error>"
+                f"    <error type={_attr(o.status)} message={_attr(o.message)}>"
+                f"{_text(o.message)}</error>"
             )
         elif not o.passed:
             r = o.report
@@ -479,9 +500,9 @@ def junit_xml(outcomes: Sequence[Outcome]) -> str:
             else:
                 failed = [c for c in r["checks"] if not c["passed"]]
                 msg = "; ".join(f"{c['name']}: {c['detail']}" for c in failed)
-            out.append(f"    <failure message={quoteattr(msg)}>{escape(msg)}</failure>")
+            out.append(f"    <failure message={_attr(msg)}>{_text(msg)}</failure>")
         if o.warnings:
-            out.append(f"    <system-out>{escape(os.linesep.join(o.warnings))}</system-out>")
+            out.append(f"    <system-out>{_text(os.linesep.join(o.warnings))}</system-out>")
         out.append("  </testcase>")
     out.append("</testsuite>")
     return "\n".join(out) + "\n"

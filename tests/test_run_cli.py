@@ -304,7 +304,7 @@ def test_paper_scenarios_match_the_api_examples(name, no_record_runs, api_exampl
     s = by_name(no_record_runs["j1"][1])[name]
     res = api_examples[name]
     p = res.pairs[0]
-    assert s["duration"] == res.times[-1]
+    assert s["duration"] == pytest.approx(res.times[-1], rel=1e-12)
     assert s["min_distance"] == pytest.approx(p.min_distance, rel=1e-12, abs=1e-12)
     assert s["min_distance_time"] == pytest.approx(p.min_distance_time, rel=1e-12, abs=1e-12)
     assert s["observations"] == len(res.observations)
@@ -924,6 +924,18 @@ def test_non_finite_distance_is_null_in_the_reports(tmp_path, expect):
             "expected a violation, but every pair stayed out of Omega: closest non-finite m "
             f"to r = 3.75 m at t = {s['min_distance_time']:.4f} s"
         )
+
+
+def test_junit_is_well_formed_whatever_the_names(tmp_path):
+    # XML 1.0 cannot carry control characters; TOML strings can
+    raw = small("ctl\x1b[31m\x07 <&>", expect="violation")
+    p = write(tmp_path / "ctl.toml", raw)
+    xml = tmp_path / "r.xml"
+    res = cli("run", p, "--no-record", "--junit", xml)
+    assert res.exit_code == 1
+    case = ET.parse(xml).getroot().find("testcase")
+    assert case.get("name") == "ctl\\x1b[31m\\x07 <&>"
+    assert case.find("failure").get("message").startswith("expected a violation")
 
 
 # -- new, schema -------------------------------------------------------------------------------

@@ -299,7 +299,8 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
     X0 = np.array([a.position for a in agents], dtype=float)
     V0 = np.array([a.velocity for a in agents], dtype=float)
 
-    guarantees_list = pair_guarantees(agents, duration) if guarantees else None
+    with np.errstate(over="ignore", invalid="ignore"):  # huge coordinates: conditions fail
+        guarantees_list = pair_guarantees(agents, duration) if guarantees else None
     # each pair's r and r_bar: those of its first strategy agent (the same design for 4.3)
     pa, pb = np.triu_indices(N, k=1)
     strat = np.array([a.runs_strategy for a in agents])

@@ -41,6 +41,9 @@ __all__ = ["Checks", "Deadlock", "DesignNote", "Scenario", "load", "loads"]
 #: are scanned over one period or up to their end, which is shorter in any sensible scenario.
 MAX_SCAN = 3600.0
 
+#: Most integration steps one run may take (10^9 steps is hours of a two-agent run).
+MAX_STEPS = 1e9
+
 
 @dataclass(frozen=True)
 class Checks:
@@ -742,6 +745,12 @@ class _Builder:
                     "duration",
                     f"must be a whole number of steps dt = {dt!r}, got {duration!r} "
                     f"({n:.6g} steps)",
+                )
+            elif n > MAX_STEPS:
+                self.err(
+                    "duration",
+                    f"duration/dt = {n:.6g} steps, more than the {MAX_STEPS:.0e} one run may "
+                    f"take; shorten duration or enlarge dt",
                 )
 
     def checks(self, doc: dict) -> Checks:
