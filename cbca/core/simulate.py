@@ -919,20 +919,24 @@ def simulate(
             for c in range(n):
                 sp2 += K1X[i, c] * K1X[i, c]
                 u2 += K1V[i, c] * K1V[i, c]
-            sp = math.sqrt(sp2)
-            un = math.sqrt(u2)
-            if sp > stats[i, AS_MAX_SPEED]:
-                stats[i, AS_MAX_SPEED] = sp
-                stats[i, AS_T_MAX_SPEED] = tc
-            excess = sp - speed_limit[i]
-            if excess > 1e-9 * speed_limit[i] + 1e-12:
-                if stats[i, AS_T_SPEED_EXCEED] < 0.0:
-                    stats[i, AS_T_SPEED_EXCEED] = tc
-                if excess > stats[i, AS_MAX_SPEED_EXCESS]:
-                    stats[i, AS_MAX_SPEED_EXCESS] = excess
-            if un > stats[i, AS_MAX_U]:
-                stats[i, AS_MAX_U] = un
-                stats[i, AS_T_MAX_U] = tc
+            # square roots only when a maximum or a bound is passed (most steps pass none)
+            thr = speed_limit[i] * (1.0 + 1e-9) + 1e-12
+            if sp2 > stats[i, AS_MAX_SPEED] ** 2 or sp2 > thr * thr:
+                sp = math.sqrt(sp2)
+                if sp > stats[i, AS_MAX_SPEED]:
+                    stats[i, AS_MAX_SPEED] = sp
+                    stats[i, AS_T_MAX_SPEED] = tc
+                excess = sp - speed_limit[i]
+                if excess > 1e-9 * speed_limit[i] + 1e-12:
+                    if stats[i, AS_T_SPEED_EXCEED] < 0.0:
+                        stats[i, AS_T_SPEED_EXCEED] = tc
+                    if excess > stats[i, AS_MAX_SPEED_EXCESS]:
+                        stats[i, AS_MAX_SPEED_EXCESS] = excess
+            if u2 > stats[i, AS_MAX_U] ** 2:
+                un = math.sqrt(u2)
+                if un > stats[i, AS_MAX_U]:
+                    stats[i, AS_MAX_U] = un
+                    stats[i, AS_T_MAX_U] = tc
             if kind[i] == KIND_STRATEGY:
                 if aux[i, 0] > stats[i, AS_MAX_UA]:
                     stats[i, AS_MAX_UA] = aux[i, 0]
