@@ -920,3 +920,11 @@ def test_fuzz_mutated_scenarios(raw):
     except (TypeError, ValueError):
         return
     _check(text)
+
+
+def test_agent_names_must_be_printable():
+    # names go into tables, logs and recordings: an escape sequence would garble a terminal
+    raw = base()
+    raw["agents"][1]["name"] = "y\x1b[31m"
+    errs = errors_of(raw)
+    assert ("agents[1].name", "must be non-empty printable text, got 'y\\x1b[31m'") in errs

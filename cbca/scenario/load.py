@@ -579,6 +579,10 @@ class _Builder:
         for a in drafts:
             if a.name is None:
                 continue
+            if not a.name or not a.name.isprintable():
+                # names appear in tables, logs and recordings: no control characters there
+                self.err(f"{a.path}.name", f"must be non-empty printable text, got {a.name!r}")
+                continue
             if a.name in first:
                 self.err(
                     f"{a.path}.name",
