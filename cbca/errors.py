@@ -12,7 +12,7 @@ class ScenarioError(CbcaError):
     for TOML syntax errors.
     """
 
-    errors: list[tuple[str, str]] = []
+    errors: tuple[tuple[str, str], ...] = ()  # instances set their own list
     file: str | None = None
     line: int | None = None
     col: int | None = None

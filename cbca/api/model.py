@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -123,8 +122,3 @@ class Agent:
     @property
     def speed0(self) -> float:
         return float(np.linalg.norm(self.velocity))
-
-
-def _finite(name: str, v: float) -> None:
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {v}")

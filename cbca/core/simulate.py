@@ -1104,19 +1104,21 @@ def simulate(
                 Qn[i, c] = Vn[i, c] if kind[i] == KIND_STRATEGY else K4X[i, c]
 
         # ---- pass 2: strategy agents with sample instants inside the step, split there ----
-        vstep = 0.0  # the largest speed at either end of the step
-        for i in range(N):
-            v1 = 0.0
-            v2 = 0.0
-            for c in range(n):
-                v1 += K1X[i, c] * K1X[i, c]
-                v2 += Qn[i, c] * Qn[i, c]
-            vstep = max(vstep, math.sqrt(max(v1, v2)))
+        vstep = -1.0  # the largest speed at either end of the step, once a redo needs it
         for m in range(n_strat):
             i = strat[m]
             te = _next_event(i, far_next, trk_next, ntrk)
             if not (te < t1 - _EPS_T):
                 continue
+            if vstep < 0.0:
+                vstep = 0.0
+                for j in range(N):
+                    v1 = 0.0
+                    v2 = 0.0
+                    for c in range(n):
+                        v1 += K1X[j, c] * K1X[j, c]
+                        v2 += Qn[j, c] * Qn[j, c]
+                    vstep = max(vstep, math.sqrt(max(v1, v2)))
             for c in range(n):
                 Xn[i, c] = X[i, c]
                 Vn[i, c] = V[i, c]
