@@ -27,7 +27,7 @@ from cbca.core import simulate as core
 from cbca.core.avoidance import avoidance_control, avoidance_function, avoidance_gain
 from cbca.core.geometry import closest_approach
 from cbca.core.tracking import perpendicular_unit, saturated_g
-from cbca.core.trajectory import eval_desired
+from cbca.core.trajectory import desired3, desired3_pair, eval_desired, harmonic_rotation
 from cbca.design import math as dmath
 
 FAST = settings(deadline=None, max_examples=60)
@@ -518,6 +518,43 @@ def test_spline_rows_random(row, n, t):
     knots = row[2::7][: int(row[1])]
     assume(np.min(np.abs(knots - t)) > 1e-3)  # xdd_d jumps at the knots
     _fd_check(row, t, n)
+
+
+def _pair_path(row, dt, n_steps, exact_every):
+    """desired3_pair over n_steps steps of dt, as the core calls it, and desired3 itself."""
+    K = int(row[1]) if row[0] == 0 else 0
+    rot = np.zeros(4 * max(K, 1))
+    trig = np.zeros(2 * max(K, 1))
+    harmonic_rotation(as_c(row), dt, rot)
+    out = np.zeros(20)
+    worst = 0.0
+    for s in range(n_steps):
+        t_mid, t_end = s * dt + 0.5 * dt, (s + 1) * dt
+        desired3_pair(as_c(row), t_mid, t_end, rot, trig, s % exact_every == 0, out)
+        for got, t in ((out[0:9], t_mid), (out[10:19], t_end)):
+            want = np.array(desired3(as_c(row), t))
+            worst = max(worst, np.max(np.abs(got - want)) / (1.0 + np.max(np.abs(want))))
+    return worst
+
+
+@pytest.mark.parametrize("traj", TRAJECTORIES, ids=lambda t: type(t).__name__)
+def test_desired_pair_matches_desired3(traj):
+    # the core's midpoint-and-end evaluation (turned sines) against the direct one, over
+    # 5000 steps with the core's re-anchoring interval: within 1e-13 (relative)
+    assert _pair_path(traj.row(3), 1e-3, 5000, core.TRIG_EXACT_EVERY) <= 1e-13
+
+
+@FAST
+@given(harmonic_rows(), st.sampled_from([1e-3, 1e-2, 0.05]))
+def test_desired_pair_random_rows(row, dt):
+    assert _pair_path(row, dt, 300, core.TRIG_EXACT_EVERY) <= 1e-13
+
+
+def test_desired_pair_without_reanchoring_drifts_only_slowly():
+    # the turns alone (never re-anchored) stay within 1e-11 over 20,000 steps: the
+    # re-anchoring every 64 steps is a margin, not what keeps the path right
+    row = Circle((0.0, 0.0), 20.0, 0.1).row(2)
+    assert _pair_path(row, 1e-3, 20_000, 10**9) <= 1e-11
 
 
 @pytest.mark.parametrize("n", [2, 3])

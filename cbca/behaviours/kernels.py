@@ -30,18 +30,23 @@ def trajectory_kinematic(t, i, X, V, desired, params, out):
     n = X.shape[1]
     k = params[0]
     vmax = params[1]
-    s2 = 0.0
-    for a in range(n):
-        va = desired[n + a] + k * (desired[a] - X[i, a])
-        out[a] = va
-        s2 += va * va
-    sp = math.sqrt(s2)
+    # written out for n = 2 and 3 (a loop over a run-time n costs more than the arithmetic)
+    q0 = desired[n] + k * (desired[0] - X[i, 0])
+    q1 = desired[n + 1] + k * (desired[1] - X[i, 1])
+    q2 = desired[5] + k * (desired[2] - X[i, 2]) if n == 3 else 0.0
+    sp = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2)
     if sp > vmax:
         f = vmax / sp
-        for a in range(n):
-            out[a] *= f
-    for a in range(n):
-        out[n + a] = 0.0
+        q0 *= f
+        q1 *= f
+        q2 *= f
+    out[0] = q0
+    out[1] = q1
+    out[n] = 0.0
+    out[n + 1] = 0.0
+    if n == 3:
+        out[2] = q2
+        out[5] = 0.0
 
 
 @jit_sig(BEHAVIOUR_SIG)

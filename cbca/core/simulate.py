@@ -57,7 +57,7 @@ from cbca.core.avoidance import avoidance_gain
 from cbca.core.geometry import closest_approach
 from cbca.core.sampling import LP_DT, LP_R
 from cbca.core.tracking import perpendicular3
-from cbca.core.trajectory import desired3
+from cbca.core.trajectory import KIND_HARMONIC, desired3, desired3_pair, harmonic_rotation
 
 # Agent kinds.
 KIND_STRATEGY = 0
@@ -105,6 +105,7 @@ STATUS_NONFINITE = 1
 
 _EPS_T = 1e-12  # two instants closer than this (s) are the same instant
 CELL_MIN_AGENTS = 64  # above this many agents, pair minima use a cell grid
+TRIG_EXACT_EVERY = 64  # desired trajectories' sines evaluated afresh every this many steps
 
 
 @jit(_nrt=False)
@@ -143,8 +144,22 @@ def _cross(ta, da, tb, db, thr):
 
 @jit(_nrt=False)
 def _desired_cached(i, t, TRJ, DC):
-    """desired3 of agent i at t, remembered in DC[i] (t in column 9): stages 2 and 3 of RK4
-    share their time, and a step's last stage is the next step's first."""
+    """desired3 of agent i at t, remembered in DC[i]: two slots (values in columns 0-8 and
+    10-18, their times in 9 and 19), filled by :func:`_desired_pair` with a step's midpoint
+    and end (stages 2 and 3 of RK4 share their time, and a step's last stage is the next
+    step's first); a miss is evaluated into the first slot."""
+    if DC[i, 19] == t:
+        return (
+            DC[i, 10],
+            DC[i, 11],
+            DC[i, 12],
+            DC[i, 13],
+            DC[i, 14],
+            DC[i, 15],
+            DC[i, 16],
+            DC[i, 17],
+            DC[i, 18],
+        )
     if DC[i, 9] == t:
         return (
             DC[i, 0],
@@ -165,22 +180,40 @@ def _desired_cached(i, t, TRJ, DC):
 
 
 @jit(_nrt=False)
-def _behaviour_desired(i, t, TRJ, DC, n, des):
-    """The desired state of behaviour agent i at t into ``des`` (3n,), through the cache."""
-    q = _desired_cached(i, t, TRJ, DC)
-    for c in range(n):
-        des[c] = q[c]
-        des[n + c] = q[3 + c]
-        des[2 * n + c] = q[6 + c]
+def _desired_pair(i, t_mid, t_end, TRJ, DC, ROT, TRIG, exact):
+    """Agent i's desired states at a whole step's midpoint and end into both slots of DC[i]
+    (:func:`desired3_pair`: harmonic terms turned on from the previous step's end, afresh
+    when ``exact``). Called once per agent and step, in step order."""
+    desired3_pair(TRJ[i], t_mid, t_end, ROT[i], TRIG[i], exact, DC[i])
+    DC[i, 9] = t_mid
+    DC[i, 19] = t_end
 
 
 @jit(_nrt=False)
-def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, full):
+def _behaviour_desired(i, t, TRJ, DC, n, des):
+    """The desired state of behaviour agent i at t into ``des`` (3n,), through the cache."""
+    q = _desired_cached(i, t, TRJ, DC)
+    if n == 2:
+        des[0] = q[0]
+        des[1] = q[1]
+        des[2] = q[3]
+        des[3] = q[4]
+        des[4] = q[6]
+        des[5] = q[7]
+    else:
+        for c in range(9):
+            des[c] = q[c]
+
+
+@jit(_nrt=False)
+def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, full, decide):
     """Control u of strategy agent i at (t, x, v): (4.3) with (4.4)/(4.24) and (4.7).
 
     Three components (the third is 0 in 2D). Returns (u0, u1, u2, ||ua||, h_gamma,
-    ||xdd_d + kappa xd_d||, coincidences); h_gamma and the (4.5) norm only when ``full``.
-    ``DC`` caches each agent's last desired state (x_d, xd_d, xdd_d, t).
+    ||xdd_d + kappa xd_d||, coincidences, gamma); h_gamma and the (4.5) norm only when
+    ``full``. With ``decide`` (and ``full``) gamma is decided here by (4.24) from h_gamma,
+    which does not depend on it, and u uses the new value; else u uses ``gamma_i``.
+    ``DC`` caches each agent's desired states (:func:`_desired_cached`).
     """
     mu = SP[i, SP_MU]
     kappa = SP[i, SP_KAPPA]
@@ -239,6 +272,9 @@ def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, f
         h2 = w * ud2 + ua2
         hg = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
         ff = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+        if decide:
+            # (4.24): gamma = epsilon if h_gamma <= sigma and ||ua|| > 0, else 0
+            gamma_i = SP[i, SP_EPSILON] if (hg <= SP[i, SP_SIGMA] and nua > 0.0) else 0.0
     if gamma_i > 0.0:
         # (4.24): ud = xdd_d + kappa xd_d - (1 - gamma) g + gamma mu_g v_perp
         q0, q1, q2 = perpendicular3(ua0, ua1, ua2)
@@ -248,7 +284,7 @@ def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, f
     u0 = w * ud0 + ua0 - kappa * v0  # (4.3)
     u1 = w * ud1 + ua1 - kappa * v1
     u2 = w * ud2 + ua2 - kappa * v2
-    return u0, u1, u2, nua, hg, ff, coinc
+    return u0, u1, u2, nua, hg, ff, coinc, gamma_i
 
 
 @jit(_nrt=False)
@@ -397,6 +433,15 @@ def _log_sample(obs, n_obs, row9, t, i, j, T, d, seen, y3, dt):
 
 
 @jit(_nrt=False)
+def _next_event(i, far_next, trk_next, ntrk):
+    te = far_next[i]
+    for k in range(ntrk[i]):
+        if trk_next[i, k] < te:
+            te = trk_next[i, k]
+    return te
+
+
+@jit(_nrt=False)
 def _observe(
     i,
     tc,
@@ -415,6 +460,7 @@ def _observe(
     trk_y,
     is_trk,
     far_next,
+    nxt,
     obs,
     n_obs,
     scans,
@@ -426,7 +472,7 @@ def _observe(
 ):
     """Observer i's samples due at tc, (4.8)-(4.9); ``pos`` (N, 3) holds everyone at tc.
 
-    Returns the grown tables and their lengths.
+    Returns the grown tables and their lengths; ``nxt[i]`` becomes i's next sample instant.
     """
     N = pos.shape[0]
     law = laws[law_slot[i]]
@@ -493,16 +539,8 @@ def _observe(
         row3[1] = i
         row3[2] = T_far[i] if T_far[i] > 0.0 else dt
         n_scan = _put(scans, n_scan, row3)
+    nxt[i] = _next_event(i, far_next, trk_next, ntrk)
     return n_obs, n_scan
-
-
-@jit(_nrt=False)
-def _next_event(i, far_next, trk_next, ntrk):
-    te = far_next[i]
-    for k in range(ntrk[i]):
-        if trk_next[i, k] < te:
-            te = trk_next[i, k]
-    return te
 
 
 @jit(_nrt=False)
@@ -529,11 +567,11 @@ def _rk4_alone(i, tc, H, X, V, SP, TRJ, DC, ntrk, trk_y, gamma_i, n):
     v0 = V[i, 0]
     v1 = V[i, 1]
     v2 = V[i, 2] if n == 3 else 0.0
-    a0, a1, a2, nua, hg, ff, co = _strategy(
-        i, tc, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, False
+    a0, a1, a2, nua, hg, ff, co, _ = _strategy(
+        i, tc, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, False, False
     )
     hh = 0.5 * H
-    b0, b1, b2, _, _, _, _ = _strategy(
+    b0, b1, b2, _, _, _, _, _ = _strategy(
         i,
         tc + hh,
         x0 + hh * v0,
@@ -549,8 +587,9 @@ def _rk4_alone(i, tc, H, X, V, SP, TRJ, DC, ntrk, trk_y, gamma_i, n):
         trk_y,
         gamma_i,
         False,
+        False,
     )
-    c0, c1, c2, _, _, _, _ = _strategy(
+    c0, c1, c2, _, _, _, _, _ = _strategy(
         i,
         tc + hh,
         x0 + hh * (v0 + hh * a0),
@@ -566,9 +605,10 @@ def _rk4_alone(i, tc, H, X, V, SP, TRJ, DC, ntrk, trk_y, gamma_i, n):
         trk_y,
         gamma_i,
         False,
+        False,
     )
     # stage velocities: k1x = v, k2x = v + hh a, k3x = v + hh b, k4x = v + H c
-    e0, e1, e2, _, _, _, _ = _strategy(
+    e0, e1, e2, _, _, _, _, _ = _strategy(
         i,
         tc + H,
         x0 + H * (v0 + hh * b0),
@@ -583,6 +623,7 @@ def _rk4_alone(i, tc, H, X, V, SP, TRJ, DC, ntrk, trk_y, gamma_i, n):
         ntrk,
         trk_y,
         gamma_i,
+        False,
         False,
     )
     # x' = v: sum of stage velocities; v' = u
@@ -691,7 +732,15 @@ def simulate(
     K1X = KX[0]
     K1V = KV[0]
     K4X = KX[3]
-    DC = np.full((N, 10), np.nan)  # desired-state cache (t in column 9)
+    DC = np.full((N, 20), np.nan)  # desired-state cache: two slots, times in columns 9, 19
+    kmax = 1
+    for i in range(N):
+        if int(TRJ[i, 0]) == KIND_HARMONIC:
+            kmax = max(kmax, int(TRJ[i, 1]))
+    ROT = np.zeros((N, 4 * kmax))  # cos, sin of w_k dt/2 and w_k dt (desired3_pair)
+    TRIG = np.zeros((N, 2 * kmax))  # cos, sin of w_k t at the last step's end
+    for i in range(N):
+        harmonic_rotation(TRJ[i], dt, ROT[i])
     aux = np.zeros((N, 4))
     des = np.empty(3 * n)
     out = np.empty(2 * n)
@@ -712,6 +761,7 @@ def simulate(
     trk_y = np.zeros((N, cap, 3))
     is_trk = np.zeros((N, N), dtype=np.int64)
     far_next = np.full(N, np.inf)
+    nxt = np.full(N, np.inf)  # each observer's next sample instant (far tick or tracked)
     T_far = np.zeros(N)
     scan_radius = np.zeros(N)
     n_strat = 0
@@ -720,15 +770,28 @@ def simulate(
             n_strat += 1
             T_far[i] = laws[law_slot[i]](LP[i, LP_R], False, LP[i])
             far_next[i] = SP[i, SP_DELAY]
+            nxt[i] = far_next[i]
             scan_radius[i] = SP[i, SP_R]
             if SP[i, SP_HELD] > 0.5:
                 scan_radius[i] = SP[i, SP_R] + SP[i, SP_ETA_X] * max(T_far[i], LP[i, LP_DT])
     strat = np.empty(n_strat, dtype=np.int64)
+    n_beh = N - n_strat
+    behv = np.empty(n_beh, dtype=np.int64)
     m = 0
+    m2 = 0
     for i in range(N):
         if kind[i] == KIND_STRATEGY:
             strat[m] = i
             m += 1
+        else:
+            behv[m2] = i
+            m2 += 1
+    # a behaviour kernel gets its agent's parameter row copied into one scratch array,
+    # refreshed when the agent changes (a view BP[i] per call would be reference-counted
+    # on every call); kernels treat their parameters as read-only
+    n_bp = BP.shape[1]
+    bprow = np.empty(n_bp)
+    bp_of = -1
     gam = np.zeros(N)
 
     n_obs = 0
@@ -786,7 +849,7 @@ def simulate(
         due = False
         for m in range(n_strat):
             i = strat[m]
-            if _next_event(i, far_next, trk_next, ntrk) <= tc + _EPS_T:
+            if nxt[i] <= tc + _EPS_T:
                 due = True
                 break
         if due:
@@ -795,7 +858,7 @@ def simulate(
                     pos[j, c] = X[j, c]
             for m in range(n_strat):
                 i = strat[m]
-                if _next_event(i, far_next, trk_next, ntrk) <= tc + _EPS_T:
+                if nxt[i] <= tc + _EPS_T:
                     n_obs, n_scan = _observe(
                         i,
                         tc,
@@ -814,6 +877,7 @@ def simulate(
                         trk_y,
                         is_trk,
                         far_next,
+                        nxt,
                         obs,
                         n_obs,
                         scans,
@@ -824,290 +888,350 @@ def simulate(
                         dt,
                     )
 
-        # ---- k1 at tc, gamma switches (4.24), checks ----
-        for i in range(N):
-            if kind[i] == KIND_STRATEGY:
-                z = X[i, 2] if n == 3 else 0.0
-                vz = V[i, 2] if n == 3 else 0.0
-                u0, u1, u2, nua, hg, ff, co = _strategy(
-                    i,
-                    tc,
-                    X[i, 0],
-                    X[i, 1],
-                    z,
-                    V[i, 0],
-                    V[i, 1],
-                    vz,
-                    SP,
-                    TRJ,
-                    DC,
-                    ntrk,
-                    trk_y,
-                    gam[i],
-                    True,
-                )
-                KX[0, i, 0] = V[i, 0]
-                KX[0, i, 1] = V[i, 1]
-                KV[0, i, 0] = u0
-                KV[0, i, 1] = u1
-                if n == 3:
-                    KX[0, i, 2] = vz
-                    KV[0, i, 2] = u2
-                aux[i, 0] = nua
-                aux[i, 1] = hg
-                aux[i, 2] = ff
-                aux[i, 3] = co
-            else:
-                # behaviour kernels are called here, in the top-level function: a
-                # first-class function called from a non-inlined helper costs ~50 ns more
-                _behaviour_desired(i, tc, TRJ, DC, n, des)
-                behs[beh_slot[i]](tc, i, X, V, des, BP[i], out)
-                for a in range(n):
-                    KX[0, i, a] = out[a]
-                    KV[0, i, a] = out[n + a]
-        regate = False
-        for m in range(n_strat):
-            i = strat[m]
-            if SP[i, SP_DEADLOCK] > 0.5:
-                n_gev, ch = _gamma_switch(i, tc, aux[i, 1], aux[i, 0], SP, gam, gev, n_gev, row4)
-                regate = regate or ch
-        if regate:
-            # gamma changes only strategy agents' derivatives
-            for m in range(n_strat):
-                i = strat[m]
-                z = X[i, 2] if n == 3 else 0.0
-                vz = V[i, 2] if n == 3 else 0.0
-                u0, u1, u2, nua, hg, ff, co = _strategy(
-                    i,
-                    tc,
-                    X[i, 0],
-                    X[i, 1],
-                    z,
-                    V[i, 0],
-                    V[i, 1],
-                    vz,
-                    SP,
-                    TRJ,
-                    DC,
-                    ntrk,
-                    trk_y,
-                    gam[i],
-                    True,
-                )
-                KV[0, i, 0] = u0
-                KV[0, i, 1] = u1
-                if n == 3:
-                    KV[0, i, 2] = u2
-                aux[i, 0] = nua
-                aux[i, 1] = hg
-                aux[i, 2] = ff
-                aux[i, 3] = co
-        for i in range(N):
-            if kind[i] == KIND_STRATEGY and aux[i, 3] > 0.0:
-                for k in range(ntrk[i]):
-                    dd2 = 0.0
-                    for c in range(n):
-                        dd = X[i, c] - trk_y[i, k, c]
-                        dd2 += dd * dd
-                    if dd2 == 0.0:
-                        row3[0] = tc
-                        row3[1] = i
-                        row3[2] = trk_j[i, k]
-                        n_cev = _put(cev, n_cev, row3)
-            sp2 = 0.0
-            u2 = 0.0
-            for c in range(n):
-                sp2 += K1X[i, c] * K1X[i, c]
-                u2 += K1V[i, c] * K1V[i, c]
-            # square roots only when a maximum or a bound is passed (most steps pass none)
-            thr = speed_limit[i] * (1.0 + 1e-9) + 1e-12
-            if sp2 > stats[i, AS_MAX_SPEED] ** 2 or sp2 > thr * thr:
-                sp = math.sqrt(sp2)
-                if sp > stats[i, AS_MAX_SPEED]:
-                    stats[i, AS_MAX_SPEED] = sp
-                    stats[i, AS_T_MAX_SPEED] = tc
-                excess = sp - speed_limit[i]
-                if excess > 1e-9 * speed_limit[i] + 1e-12:
-                    if stats[i, AS_T_SPEED_EXCEED] < 0.0:
-                        stats[i, AS_T_SPEED_EXCEED] = tc
-                    if excess > stats[i, AS_MAX_SPEED_EXCESS]:
-                        stats[i, AS_MAX_SPEED_EXCESS] = excess
-            if u2 > stats[i, AS_MAX_U] ** 2:
-                un = math.sqrt(u2)
-                if un > stats[i, AS_MAX_U]:
-                    stats[i, AS_MAX_U] = un
-                    stats[i, AS_T_MAX_U] = tc
-            if kind[i] == KIND_STRATEGY:
-                if aux[i, 0] > stats[i, AS_MAX_UA]:
-                    stats[i, AS_MAX_UA] = aux[i, 0]
-                if aux[i, 2] > stats[i, AS_MAX_45]:
-                    stats[i, AS_MAX_45] = aux[i, 2]
-                lim = SP[i, SP_MU] - SP[i, SP_MU_G]
-                if aux[i, 2] > lim * (1.0 + 1e-9) + 1e-12 and stats[i, AS_T_45_EXCEED] < 0.0:
-                    stats[i, AS_T_45_EXCEED] = tc
-
-        # ---- closest approach over the step that ended at tc ----
-        # Every pair while N <= CELL_MIN_AGENTS; beyond that only the pairs in the same or
-        # adjacent cells of side ``cut`` (the largest detection radius): their minima are
-        # exact below cut, and a pair that never comes within cut keeps +inf.
-        if s > 0:
-            if N <= CELL_MIN_AGENTS:
-                p = 0
-                for a_ in range(N):
-                    for b_ in range(a_ + 1, N):
-                        n_rev = _pair_step(
-                            p,
-                            a_,
-                            b_,
-                            tc,
-                            dt,
-                            n,
-                            prevX,
-                            prevQ,
-                            X,
-                            K1X,
-                            p0,
-                            q0,
-                            p1,
-                            q1,
-                            pmin,
-                            region,
-                            pair_r,
-                            pair_rbar,
-                            rev,
-                            n_rev,
-                            row5,
-                        )
-                        p += 1
-            else:
-                _build_grid(X, n, cut, cij, gkey, gcount, gstart, gorder)
-                Hs = gcount.shape[0]
-                zr = 1 if n == 3 else 0
-                for a_ in range(N):
-                    for dx in range(-1, 2):
-                        for dy in range(-1, 2):
-                            for dz in range(-zr, zr + 1):
-                                jx = cij[a_, 0] + dx
-                                jy = cij[a_, 1] + dy
-                                jz = cij[a_, 2] + dz
-                                h = ((jx * 73856093) ^ (jy * 19349663) ^ (jz * 83492791)) & (Hs - 1)
-                                for m2 in range(gstart[h], gstart[h + 1]):
-                                    b_ = gorder[m2]
-                                    if (
-                                        b_ <= a_
-                                        or cij[b_, 0] != jx
-                                        or cij[b_, 1] != jy
-                                        or cij[b_, 2] != jz
-                                    ):
-                                        continue
-                                    p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
-                                    n_rev = _pair_step(
-                                        p,
-                                        a_,
-                                        b_,
-                                        tc,
-                                        dt,
-                                        n,
-                                        prevX,
-                                        prevQ,
-                                        X,
-                                        K1X,
-                                        p0,
-                                        q0,
-                                        p1,
-                                        q1,
-                                        pmin,
-                                        region,
-                                        pair_r,
-                                        pair_rbar,
-                                        rev,
-                                        n_rev,
-                                        row5,
-                                    )
-
-        # ---- record ----
-        if s % record_every == 0 or s == n_steps:
-            rec_t[n_rec] = tc
-            for i in range(N):
-                for c in range(n):
-                    rec_x[n_rec, i, c] = X[i, c]
-                    rec_v[n_rec, i, c] = K1X[i, c]
-                    rec_u[n_rec, i, c] = K1V[i, c]
-                rec_s[n_rec, i, 0] = aux[i, 0]
-                rec_s[n_rec, i, 1] = gam[i]
-                q = desired3(TRJ[i], tc)
-                e2 = (X[i, 0] - q[0]) ** 2 + (X[i, 1] - q[1]) ** 2
-                if n == 3:
-                    e2 += (X[i, 2] - q[2]) ** 2
-                rec_s[n_rec, i, 2] = math.sqrt(e2)
-            n_rec += 1
-        if s == n_steps:
-            break
-
-        # ---- pass 1: one RK4 step of everyone with the samples held at tc ----
+        # ---- the four RK4 stages of pass 1, stage by stage over all agents ----
+        last = False
+        # (behaviour kernels see every agent's stage state; written stage-major, the
+        # agents' independent stages overlap in the processor)
         H = dt
-        for i in range(N):
-            for c in range(n):
-                prevX[i, c] = X[i, c]
-                prevQ[i, c] = K1X[i, c]
-        for st in range(1, 4):
-            hs = 0.5 * H if st < 3 else H
-            ts = tc + hs if st < 3 else t1  # t1 exactly: the next step's tc (desired cache)
+        for st in range(4):
+            ts = tc if st == 0 else (tc + 0.5 * H if st < 3 else t1)
+            if st > 0:
+                hp = 0.5 * H if st < 3 else H
+                for i in range(N):
+                    Xs[i, 0] = X[i, 0] + hp * KX[st - 1, i, 0]
+                    Xs[i, 1] = X[i, 1] + hp * KX[st - 1, i, 1]
+                    Vs[i, 0] = V[i, 0] + hp * KV[st - 1, i, 0]
+                    Vs[i, 1] = V[i, 1] + hp * KV[st - 1, i, 1]
+                    if n == 3:
+                        Xs[i, 2] = X[i, 2] + hp * KX[st - 1, i, 2]
+                        Vs[i, 2] = V[i, 2] + hp * KV[st - 1, i, 2]
+            else:
+                for i in range(N):
+                    Xs[i, 0] = X[i, 0]
+                    Xs[i, 1] = X[i, 1]
+                    Vs[i, 0] = V[i, 0]
+                    Vs[i, 1] = V[i, 1]
+                    if n == 3:
+                        Xs[i, 2] = X[i, 2]
+                        Vs[i, 2] = V[i, 2]
             for i in range(N):
-                for c in range(n):
-                    Xs[i, c] = X[i, c] + hs * KX[st - 1, i, c]
-                    Vs[i, c] = V[i, c] + hs * KV[st - 1, i, c]
-            for i in range(N):
+                if st == 1:
+                    _desired_pair(i, ts, t1, TRJ, DC, ROT, TRIG, s % TRIG_EXACT_EVERY == 0)
                 if kind[i] == KIND_STRATEGY:
-                    z = Xs[i, 2] if n == 3 else 0.0
-                    vz = Vs[i, 2] if n == 3 else 0.0
-                    u0, u1, u2, nua, hg, ff, co = _strategy(
-                        i,
-                        ts,
-                        Xs[i, 0],
-                        Xs[i, 1],
-                        z,
-                        Vs[i, 0],
-                        Vs[i, 1],
-                        vz,
-                        SP,
-                        TRJ,
-                        DC,
-                        ntrk,
-                        trk_y,
-                        gam[i],
-                        False,
-                    )
-                    KX[st, i, 0] = Vs[i, 0]
-                    KX[st, i, 1] = Vs[i, 1]
+                    # The law of _strategy, written out here: the step loop is its hot call
+                    # site, and a call with ~50 arguments per stage cost more than the law
+                    # (numba's inline="always" made the loop slower still). The two copies
+                    # are checked against each other and against tests/naive.py.
+                    x0 = Xs[i, 0]
+                    x1 = Xs[i, 1]
+                    x2 = Xs[i, 2] if n == 3 else 0.0
+                    v0 = Vs[i, 0]
+                    v1 = Vs[i, 1]
+                    v2 = Vs[i, 2] if n == 3 else 0.0
+                    mu = SP[i, SP_MU]
+                    kappa = SP[i, SP_KAPPA]
+                    xq0, xq1, xq2, d0, d1, d2, a0, a1, a2 = _desired_cached(i, ts, TRJ, DC)
+                    # ua (4.7): summed over the held samples, scaled so that ||ua|| <= mu
+                    ua0 = 0.0
+                    ua1 = 0.0
+                    ua2 = 0.0
+                    co = 0
+                    for k in range(ntrk[i]):
+                        w0 = x0 - trk_y[i, k, 0]
+                        w1 = x1 - trk_y[i, k, 1]
+                        w2 = x2 - trk_y[i, k, 2]
+                        dk = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+                        if dk == 0.0:
+                            co += 1  # (4.7) undefined at x = y_k: a fixed escape direction
+                            ua0 += mu
+                            continue
+                        sc = avoidance_gain(
+                            dk, mu, SP[i, SP_r], SP[i, SP_H], SP[i, SP_R], SP[i, SP_KAPPA_A]
+                        )
+                        ua0 += sc * w0
+                        ua1 += sc * w1
+                        ua2 += sc * w2
+                    nua = math.sqrt(ua0 * ua0 + ua1 * ua1 + ua2 * ua2)
+                    if nua > mu:
+                        sc = mu / nua
+                        ua0 *= sc
+                        ua1 *= sc
+                        ua2 *= sc
+                        nua = mu
+                    # g of (4.4): kappa_g e inside mu_g/kappa_g, mu_g e/||e|| outside
+                    kg = SP[i, SP_KAPPA_G]
+                    mug = SP[i, SP_MU_G]
+                    e0 = x0 - xq0
+                    e1 = x1 - xq1
+                    e2 = x2 - xq2
+                    ne = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+                    gs = kg if ne * kg <= mug else mug / ne
+                    f0 = a0 + kappa * d0
+                    f1 = a1 + kappa * d1
+                    f2 = a2 + kappa * d2
+                    ud0 = f0 - gs * e0  # (4.4)
+                    ud1 = f1 - gs * e1
+                    ud2 = f2 - gs * e2
+                    w = 1.0 - nua / mu
+                    hg = 0.0
+                    ff = 0.0
+                    g = gam[i]
+                    if st == 0:
+                        # h_gamma of (4.24) with the unperturbed ud (NOTES.md), the (4.5)
+                        # norm, and the switch of (4.24): h_gamma does not depend on gamma,
+                        # so gamma is decided first and k1 already uses it
+                        h0 = w * ud0 + ua0
+                        h1 = w * ud1 + ua1
+                        h2 = w * ud2 + ua2
+                        hg = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+                        ff = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+                        if SP[i, SP_DEADLOCK] > 0.5:
+                            g = SP[i, SP_EPSILON] if (hg <= SP[i, SP_SIGMA] and nua > 0.0) else 0.0
+                    if g > 0.0:
+                        # (4.24): ud = xdd_d + kappa xd_d - (1 - gamma) g + gamma mu_g v_perp
+                        pq0, pq1, pq2 = perpendicular3(ua0, ua1, ua2)
+                        ud0 += g * (gs * e0 + mug * pq0)
+                        ud1 += g * (gs * e1 + mug * pq1)
+                        ud2 += g * (gs * e2 + mug * pq2)
+                    u0 = w * ud0 + ua0 - kappa * v0  # (4.3)
+                    u1 = w * ud1 + ua1 - kappa * v1
+                    u2 = w * ud2 + ua2 - kappa * v2
+                    if st == 0:
+                        if g != gam[i]:
+                            gam[i] = g
+                            row4[0] = tc
+                            row4[1] = i
+                            row4[2] = hg
+                            row4[3] = g
+                            n_gev = _put(gev, n_gev, row4)
+                        aux[i, 0] = nua
+                        aux[i, 1] = hg
+                        aux[i, 2] = ff
+                        aux[i, 3] = co
+                    KX[st, i, 0] = v0
+                    KX[st, i, 1] = v1
                     KV[st, i, 0] = u0
                     KV[st, i, 1] = u1
                     if n == 3:
-                        KX[st, i, 2] = vz
+                        KX[st, i, 2] = v2
                         KV[st, i, 2] = u2
                 else:
                     # behaviour kernels are called here, in the top-level function: a
                     # first-class function called from a non-inlined helper costs ~50 ns more
                     _behaviour_desired(i, ts, TRJ, DC, n, des)
-                    behs[beh_slot[i]](ts, i, Xs, Vs, des, BP[i], out)
-                    for a in range(n):
-                        KX[st, i, a] = out[a]
-                        KV[st, i, a] = out[n + a]
+                    if bp_of != i:
+                        for c in range(n_bp):
+                            bprow[c] = BP[i, c]
+                        bp_of = i
+                    behs[beh_slot[i]](ts, i, Xs, Vs, des, bprow, out)
+                    KX[st, i, 0] = out[0]
+                    KX[st, i, 1] = out[1]
+                    KV[st, i, 0] = out[n]
+                    KV[st, i, 1] = out[n + 1]
+                    if n == 3:
+                        KX[st, i, 2] = out[2]
+                        KV[st, i, 2] = out[5]
+            if st > 0:
+                continue
+            # ---- after k1: checks, closest approach, record ----
+            for i in range(N):
+                if kind[i] == KIND_STRATEGY and aux[i, 3] > 0.0:
+                    for k in range(ntrk[i]):
+                        dd2 = 0.0
+                        for c in range(n):
+                            dd = X[i, c] - trk_y[i, k, c]
+                            dd2 += dd * dd
+                        if dd2 == 0.0:
+                            row3[0] = tc
+                            row3[1] = i
+                            row3[2] = trk_j[i, k]
+                            n_cev = _put(cev, n_cev, row3)
+                sp2 = K1X[i, 0] * K1X[i, 0] + K1X[i, 1] * K1X[i, 1]
+                u2 = K1V[i, 0] * K1V[i, 0] + K1V[i, 1] * K1V[i, 1]
+                if n == 3:
+                    sp2 += K1X[i, 2] * K1X[i, 2]
+                    u2 += K1V[i, 2] * K1V[i, 2]
+                # square roots only when a maximum or a bound is passed (most steps pass none)
+                thr = speed_limit[i] * (1.0 + 1e-9) + 1e-12
+                if sp2 > stats[i, AS_MAX_SPEED] ** 2 or sp2 > thr * thr:
+                    sp = math.sqrt(sp2)
+                    if sp > stats[i, AS_MAX_SPEED]:
+                        stats[i, AS_MAX_SPEED] = sp
+                        stats[i, AS_T_MAX_SPEED] = tc
+                    excess = sp - speed_limit[i]
+                    if excess > 1e-9 * speed_limit[i] + 1e-12:
+                        if stats[i, AS_T_SPEED_EXCEED] < 0.0:
+                            stats[i, AS_T_SPEED_EXCEED] = tc
+                        if excess > stats[i, AS_MAX_SPEED_EXCESS]:
+                            stats[i, AS_MAX_SPEED_EXCESS] = excess
+                if u2 > stats[i, AS_MAX_U] ** 2:
+                    un = math.sqrt(u2)
+                    if un > stats[i, AS_MAX_U]:
+                        stats[i, AS_MAX_U] = un
+                        stats[i, AS_T_MAX_U] = tc
+                if kind[i] == KIND_STRATEGY:
+                    if aux[i, 0] > stats[i, AS_MAX_UA]:
+                        stats[i, AS_MAX_UA] = aux[i, 0]
+                    if aux[i, 2] > stats[i, AS_MAX_45]:
+                        stats[i, AS_MAX_45] = aux[i, 2]
+                    lim = SP[i, SP_MU] - SP[i, SP_MU_G]
+                    if aux[i, 2] > lim * (1.0 + 1e-9) + 1e-12 and stats[i, AS_T_45_EXCEED] < 0.0:
+                        stats[i, AS_T_45_EXCEED] = tc
+
+            # ---- closest approach over the step that ended at tc ----
+            # Every pair while N <= CELL_MIN_AGENTS; beyond that only the pairs in the same or
+            # adjacent cells of side ``cut`` (the largest detection radius): their minima are
+            # exact below cut, and a pair that never comes within cut keeps +inf.
+            if s > 0:
+                if N <= CELL_MIN_AGENTS:
+                    p = -1
+                    for a_ in range(N):
+                        for b_ in range(a_ + 1, N):
+                            p += 1
+                            # the bound of _pair_step, here first: most steps need no more
+                            e0 = X[a_, 0] - X[b_, 0]
+                            e1 = X[a_, 1] - X[b_, 1]
+                            f0 = prevX[a_, 0] - prevX[b_, 0]
+                            f1 = prevX[a_, 1] - prevX[b_, 1]
+                            g0 = prevQ[a_, 0] - prevQ[b_, 0]
+                            g1 = prevQ[a_, 1] - prevQ[b_, 1]
+                            h0 = K1X[a_, 0] - K1X[b_, 0]
+                            h1 = K1X[a_, 1] - K1X[b_, 1]
+                            d2 = e0 * e0 + e1 * e1
+                            d2s = f0 * f0 + f1 * f1
+                            v2 = max(g0 * g0, h0 * h0) + max(g1 * g1, h1 * h1)
+                            if n == 3:
+                                e2 = X[a_, 2] - X[b_, 2]
+                                f2 = prevX[a_, 2] - prevX[b_, 2]
+                                g2 = prevQ[a_, 2] - prevQ[b_, 2]
+                                h2 = K1X[a_, 2] - K1X[b_, 2]
+                                d2 += e2 * e2
+                                d2s += f2 * f2
+                                v2 += max(g2 * g2, h2 * h2)
+                            lower = math.sqrt(min(d2, d2s)) - 2.0 * dt * math.sqrt(v2)
+                            if lower > pmin[p, 0] and (
+                                pair_r[p] <= 0.0 or (region[p] == 0 and lower > pair_rbar[p])
+                            ):
+                                continue
+                            n_rev = _pair_step(
+                                p,
+                                a_,
+                                b_,
+                                tc,
+                                dt,
+                                n,
+                                prevX,
+                                prevQ,
+                                X,
+                                K1X,
+                                p0,
+                                q0,
+                                p1,
+                                q1,
+                                pmin,
+                                region,
+                                pair_r,
+                                pair_rbar,
+                                rev,
+                                n_rev,
+                                row5,
+                            )
+                else:
+                    _build_grid(X, n, cut, cij, gkey, gcount, gstart, gorder)
+                    Hs = gcount.shape[0]
+                    zr = 1 if n == 3 else 0
+                    for a_ in range(N):
+                        for dx in range(-1, 2):
+                            for dy in range(-1, 2):
+                                for dz in range(-zr, zr + 1):
+                                    jx = cij[a_, 0] + dx
+                                    jy = cij[a_, 1] + dy
+                                    jz = cij[a_, 2] + dz
+                                    h = ((jx * 73856093) ^ (jy * 19349663) ^ (jz * 83492791)) & (
+                                        Hs - 1
+                                    )
+                                    for m2 in range(gstart[h], gstart[h + 1]):
+                                        b_ = gorder[m2]
+                                        if (
+                                            b_ <= a_
+                                            or cij[b_, 0] != jx
+                                            or cij[b_, 1] != jy
+                                            or cij[b_, 2] != jz
+                                        ):
+                                            continue
+                                        p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
+                                        n_rev = _pair_step(
+                                            p,
+                                            a_,
+                                            b_,
+                                            tc,
+                                            dt,
+                                            n,
+                                            prevX,
+                                            prevQ,
+                                            X,
+                                            K1X,
+                                            p0,
+                                            q0,
+                                            p1,
+                                            q1,
+                                            pmin,
+                                            region,
+                                            pair_r,
+                                            pair_rbar,
+                                            rev,
+                                            n_rev,
+                                            row5,
+                                        )
+
+            # ---- record ----
+            if s % record_every == 0 or s == n_steps:
+                rec_t[n_rec] = tc
+                for i in range(N):
+                    for c in range(n):
+                        rec_x[n_rec, i, c] = X[i, c]
+                        rec_v[n_rec, i, c] = K1X[i, c]
+                        rec_u[n_rec, i, c] = K1V[i, c]
+                    rec_s[n_rec, i, 0] = aux[i, 0]
+                    rec_s[n_rec, i, 1] = gam[i]
+                    q = _desired_cached(i, tc, TRJ, DC)  # every agent's k1 put tc there
+                    e2 = (X[i, 0] - q[0]) ** 2 + (X[i, 1] - q[1]) ** 2
+                    if n == 3:
+                        e2 += (X[i, 2] - q[2]) ** 2
+                    rec_s[n_rec, i, 2] = math.sqrt(e2)
+                n_rec += 1
+            if s == n_steps:
+                last = True
+                break
+
+        if last:
+            break
+
+        # ---- pass 1 ends: the RK4 update of everyone with the samples held at tc ----
         for i in range(N):
-            for c in range(n):
-                Xn[i, c] = X[i, c] + H / 6.0 * (
-                    KX[0, i, c] + 2.0 * KX[1, i, c] + 2.0 * KX[2, i, c] + KX[3, i, c]
-                )
-                Vn[i, c] = V[i, c] + H / 6.0 * (
-                    KV[0, i, c] + 2.0 * KV[1, i, c] + 2.0 * KV[2, i, c] + KV[3, i, c]
-                )
-                Qn[i, c] = Vn[i, c] if kind[i] == KIND_STRATEGY else K4X[i, c]
+            prevX[i, 0] = X[i, 0]
+            prevX[i, 1] = X[i, 1]
+            prevQ[i, 0] = K1X[i, 0]
+            prevQ[i, 1] = K1X[i, 1]
+            if n == 3:
+                prevX[i, 2] = X[i, 2]
+                prevQ[i, 2] = K1X[i, 2]
+        for i in range(N):
+            for c in range(3):
+                if c < n:
+                    Xn[i, c] = X[i, c] + H / 6.0 * (
+                        KX[0, i, c] + 2.0 * KX[1, i, c] + 2.0 * KX[2, i, c] + KX[3, i, c]
+                    )
+                    Vn[i, c] = V[i, c] + H / 6.0 * (
+                        KV[0, i, c] + 2.0 * KV[1, i, c] + 2.0 * KV[2, i, c] + KV[3, i, c]
+                    )
+                    Qn[i, c] = Vn[i, c] if kind[i] == KIND_STRATEGY else K4X[i, c]
 
         # ---- pass 2: strategy agents with sample instants inside the step, split there ----
         vstep = -1.0  # the largest speed at either end of the step, once a redo needs it
         for m in range(n_strat):
             i = strat[m]
-            te = _next_event(i, far_next, trk_next, ntrk)
+            te = nxt[i]
             if not (te < t1 - _EPS_T):
                 continue
             if vstep < 0.0:
@@ -1125,7 +1249,7 @@ def simulate(
             ts = tc
             gi = gam[i]
             while True:
-                te = min(_next_event(i, far_next, trk_next, ntrk), t1)
+                te = min(nxt[i], t1)
                 if t1 - te <= _EPS_T:
                     te = t1
                 if te - ts > _EPS_T:
@@ -1176,6 +1300,7 @@ def simulate(
                     trk_y,
                     is_trk,
                     far_next,
+                    nxt,
                     obs,
                     n_obs,
                     scans,
@@ -1188,7 +1313,7 @@ def simulate(
                 if SP[i, SP_DEADLOCK] > 0.5:
                     z = Xn[i, 2] if n == 3 else 0.0
                     vz = Vn[i, 2] if n == 3 else 0.0
-                    _, _, _, nua, hg, _, _ = _strategy(
+                    _, _, _, nua, hg, _, _, _ = _strategy(
                         i,
                         te,
                         Xn[i, 0],
@@ -1204,6 +1329,7 @@ def simulate(
                         trk_y,
                         gam[i],
                         True,
+                        False,
                     )
                     n_gev, _ = _gamma_switch(i, te, hg, nua, SP, gam, gev, n_gev, row4)
                     gi = gam[i]
@@ -1212,11 +1338,21 @@ def simulate(
 
         bad = -1
         for i in range(N):
-            for c in range(n):
-                X[i, c] = Xn[i, c]
-                V[i, c] = Vn[i, c]
-                if bad < 0 and not (math.isfinite(X[i, c]) and math.isfinite(V[i, c])):
-                    bad = i
+            x0 = Xn[i, 0]
+            x1 = Xn[i, 1]
+            w0 = Vn[i, 0]
+            w1 = Vn[i, 1]
+            X[i, 0] = x0
+            X[i, 1] = x1
+            V[i, 0] = w0
+            V[i, 1] = w1
+            nf = x0 * 0.0 + x1 * 0.0 + w0 * 0.0 + w1 * 0.0  # 0 unless one is inf or nan
+            if n == 3:
+                X[i, 2] = Xn[i, 2]
+                V[i, 2] = Vn[i, 2]
+                nf += Xn[i, 2] * 0.0 + Vn[i, 2] * 0.0
+            if bad < 0 and nf != 0.0:
+                bad = i
         s += 1
         if bad >= 0:
             status = STATUS_NONFINITE

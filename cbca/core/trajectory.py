@@ -98,6 +98,126 @@ def desired3(row, t):
     return P0, P1, P2, V0, V1, V2, A0, A1, A2
 
 
+@jit(_nrt=False)
+def harmonic_rotation(row, dt, out):
+    """cos and sin of w_k dt/2 and of w_k dt for each term of a harmonic row into ``out``
+    (4K,): the rotations :func:`desired3_pair` applies."""
+    if int(row[0]) != KIND_HARMONIC:
+        return
+    for k in range(int(row[1])):
+        w = row[HARMONIC_HEAD + HARMONIC_TERM * k]
+        out[4 * k] = math.cos(w * (0.5 * dt))
+        out[4 * k + 1] = math.sin(w * (0.5 * dt))
+        out[4 * k + 2] = math.cos(w * dt)
+        out[4 * k + 3] = math.sin(w * dt)
+
+
+@jit(_nrt=False)
+def desired3_pair(row, t_mid, t_end, rot, trig, exact, out):
+    """desired3 at a step's midpoint t_mid and end t_end, into out[0:9] and out[10:19].
+
+    For a harmonic row, steps of dt in sequence: each term's (cos, sin)(w t_end) is the one
+    of the previous step's end, kept in ``trig`` (2K,), turned by w dt (angle addition),
+    or evaluated afresh when ``exact``; the midpoint's is that turned back by w dt/2. The
+    caller asks for ``exact`` every few steps, so the rounding of the turns cannot pile up
+    (a few ulp per turn: within ~1e-14 of desired3 after 64 turns). ``rot`` is from
+    :func:`harmonic_rotation`. A spline row is evaluated at both times.
+    """
+    if int(row[0]) != KIND_HARMONIC:
+        q = desired3(row, t_mid)
+        for c in range(9):
+            out[c] = q[c]
+        q = desired3(row, t_end)
+        for c in range(9):
+            out[10 + c] = q[c]
+        return
+    K = int(row[1])
+    # linear part
+    m0 = row[2] + row[5] * t_mid
+    m1 = row[3] + row[6] * t_mid
+    m2 = row[4] + row[7] * t_mid
+    e0 = row[2] + row[5] * t_end
+    e1 = row[3] + row[6] * t_end
+    e2 = row[4] + row[7] * t_end
+    mv0 = row[5]
+    mv1 = row[6]
+    mv2 = row[7]
+    ev0 = row[5]
+    ev1 = row[6]
+    ev2 = row[7]
+    ma0 = 0.0
+    ma1 = 0.0
+    ma2 = 0.0
+    ea0 = 0.0
+    ea1 = 0.0
+    ea2 = 0.0
+    for k in range(K):
+        base = HARMONIC_HEAD + HARMONIC_TERM * k
+        w = row[base]
+        if exact:
+            ce = math.cos(w * t_end)
+            se = math.sin(w * t_end)
+        else:
+            cp = trig[2 * k]
+            sp = trig[2 * k + 1]
+            ce = cp * rot[4 * k + 2] - sp * rot[4 * k + 3]  # cos(w t_prev + w dt)
+            se = sp * rot[4 * k + 2] + cp * rot[4 * k + 3]
+        trig[2 * k] = ce
+        trig[2 * k + 1] = se
+        cd = rot[4 * k]
+        sd = rot[4 * k + 1]
+        cm = ce * cd + se * sd  # cos(w t_end - w hh)
+        sm = se * cd - ce * sd  # sin(w t_end - w hh)
+        A0 = row[base + 1]
+        A1 = row[base + 2]
+        A2 = row[base + 3]
+        B0 = row[base + 4]
+        B1 = row[base + 5]
+        B2 = row[base + 6]
+        c0 = A0 * ce + B0 * se
+        c1 = A1 * ce + B1 * se
+        c2 = A2 * ce + B2 * se
+        e0 += c0
+        e1 += c1
+        e2 += c2
+        ev0 += w * (-A0 * se + B0 * ce)
+        ev1 += w * (-A1 * se + B1 * ce)
+        ev2 += w * (-A2 * se + B2 * ce)
+        ea0 -= w * w * c0
+        ea1 -= w * w * c1
+        ea2 -= w * w * c2
+        c0 = A0 * cm + B0 * sm
+        c1 = A1 * cm + B1 * sm
+        c2 = A2 * cm + B2 * sm
+        m0 += c0
+        m1 += c1
+        m2 += c2
+        mv0 += w * (-A0 * sm + B0 * cm)
+        mv1 += w * (-A1 * sm + B1 * cm)
+        mv2 += w * (-A2 * sm + B2 * cm)
+        ma0 -= w * w * c0
+        ma1 -= w * w * c1
+        ma2 -= w * w * c2
+    out[0] = m0
+    out[1] = m1
+    out[2] = m2
+    out[3] = mv0
+    out[4] = mv1
+    out[5] = mv2
+    out[6] = ma0
+    out[7] = ma1
+    out[8] = ma2
+    out[10] = e0
+    out[11] = e1
+    out[12] = e2
+    out[13] = ev0
+    out[14] = ev1
+    out[15] = ev2
+    out[16] = ea0
+    out[17] = ea1
+    out[18] = ea2
+
+
 @jit
 def eval_desired(row, t, n, out):
     """Write x_d, xdot_d, xddot_d (each n) at time t into ``out`` (3n,)."""
