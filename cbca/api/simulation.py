@@ -258,7 +258,9 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
     LP = np.zeros((N, sampling.N_LP))
     law_slot = np.zeros(N, np.int64)
     speed_limit = np.full(N, np.inf)
-    eta_y_assumed = [a.strategy.eta_y for a in agents if a.runs_strategy]
+    # each strategy agent's speed limit: its eta_x and the eta_y the others assume of it
+    # (the two smallest eta_y, so that a crowd costs O(N), not O(N^2))
+    assumed = sorted((a.strategy.eta_y, k) for k, a in enumerate(agents) if a.runs_strategy)
     for i, a in enumerate(agents):
         if not a.runs_strategy:
             others = [b.strategy.eta_y for b in agents if b.runs_strategy and b is not a]
@@ -288,9 +290,8 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
         LP[i, sampling.LP_PERIOD] = s.period or 0.0
         LP[i, sampling.LP_DT] = dt
         law_slot[i] = law_names.index(s.sampling)
-        others = [b.strategy.eta_y for b in agents if b.runs_strategy and b is not a]
+        others = [e for e, k in assumed[:2] if k != i][:1]
         speed_limit[i] = min([s.eta_x] + others)
-    del eta_y_assumed
 
     trj_rows = [a.desired.row(n) for a in agents]
     TRJ = np.zeros((N, max(len(r) for r in trj_rows)))

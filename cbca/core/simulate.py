@@ -100,6 +100,13 @@ GAMMA_COLS = 4  # t, agent, h_gamma, gamma
 REGION_COLS = 5  # t, a, b, code (+1 enter W, -1 leave W, +2 enter Omega, -2 leave Omega), d
 COINC_COLS = 3  # t, observer, observed
 
+# Columns of the per-pair rows (PR) inside the core.
+PR_D = 0  # minimum distance so far
+PR_T = 1  # its time
+PR_R = 2  # r of the pair (0: no regions)
+PR_RBAR = 3  # r_bar of the pair
+PR_REG = 4  # region now: 0 outside W, 1 in W, 2 in Omega
+
 STATUS_OK = 0
 STATUS_NONFINITE = 1
 
@@ -288,6 +295,57 @@ def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, f
 
 
 @jit(_nrt=False)
+def _pair_quick(a_, b_, X, prevX, prevQ, K1X, n, dt):
+    """What pair (a_, b_) needs for the step that ended now, without the full look.
+
+    Returns (lower, d, s, simple): ``lower`` bounds the pair's distance over the step from
+    below (it stays within 2 dt * the larger end speed of its relative motion of the
+    nearer end); ``simple`` says that :func:`closest_approach` would find its minimum
+    ``d`` at an end (s = 0 or 1) without searching (the same tests, in the same order), so
+    a pair that cannot reach W this step needs no :func:`_pair_step`.
+    """
+    e0 = X[a_, 0] - X[b_, 0]
+    e1 = X[a_, 1] - X[b_, 1]
+    f0 = prevX[a_, 0] - prevX[b_, 0]
+    f1 = prevX[a_, 1] - prevX[b_, 1]
+    g0 = prevQ[a_, 0] - prevQ[b_, 0]
+    g1 = prevQ[a_, 1] - prevQ[b_, 1]
+    h0 = K1X[a_, 0] - K1X[b_, 0]
+    h1 = K1X[a_, 1] - K1X[b_, 1]
+    d2 = e0 * e0 + e1 * e1
+    d2s = f0 * f0 + f1 * f1
+    v2 = max(g0 * g0, h0 * h0) + max(g1 * g1, h1 * h1)
+    c0 = e0 - f0
+    c1 = e1 - f1
+    cc = c0 * c0 + c1 * c1
+    cp = c0 * f0 + c1 * f1
+    gs = f0 * g0 + f1 * g1
+    ge = e0 * h0 + e1 * h1
+    if n == 3:
+        e2 = X[a_, 2] - X[b_, 2]
+        f2 = prevX[a_, 2] - prevX[b_, 2]
+        g2 = prevQ[a_, 2] - prevQ[b_, 2]
+        h2 = K1X[a_, 2] - K1X[b_, 2]
+        d2 += e2 * e2
+        d2s += f2 * f2
+        v2 += max(g2 * g2, h2 * h2)
+        c2 = e2 - f2
+        cc += c2 * c2
+        cp += c2 * f2
+        gs += f2 * g2
+        ge += e2 * h2
+    near = min(d2, d2s)
+    d = math.sqrt(near)
+    lower = d - 2.0 * dt * math.sqrt(v2)
+    sm = 0.0 if d2s <= d2 else 1.0
+    simple = cc == 0.0
+    if not simple:
+        sc = -cp / cc
+        simple = (sc <= 0.0 or sc >= 1.0) and not (gs < 0.0 and ge > 0.0)
+    return lower, d, sm, simple
+
+
+@jit(_nrt=False)
 def _pair_step(
     p,
     a_,
@@ -303,43 +361,32 @@ def _pair_step(
     q0,
     p1,
     q1,
-    pmin,
-    region,
-    pair_r,
-    pair_rbar,
+    PR,
     rev,
     n_rev,
     row5,
 ):
     """Closest approach of pair p = (a_, b_) over the step that ended at tc, and its
-    entries into and exits from W and Omega; returns the region-table count."""
+    entries into and exits from W and Omega; returns the region-table count. Called for the
+    steps :func:`_pair_quick` cannot settle."""
     d2 = 0.0
-    d2s = 0.0
-    v2 = 0.0
     for c in range(n):
         p0[c] = prevX[a_, c] - prevX[b_, c]
         q0[c] = prevQ[a_, c] - prevQ[b_, c]
         p1[c] = X[a_, c] - X[b_, c]
         q1[c] = K1X[a_, c] - K1X[b_, c]
         d2 += p1[c] * p1[c]
-        d2s += p0[c] * p0[c]
-        v2 += max(q0[c] * q0[c], q1[c] * q1[c])
-    # Within the step the pair stays within 2 dt * max end speed of the nearer end: if
-    # that cannot beat its minimum so far nor reach W, the step needs no closer look.
-    lower = math.sqrt(min(d2, d2s)) - 2.0 * dt * math.sqrt(v2)
-    rr = pair_r[p]
-    if lower > pmin[p, 0] and (rr <= 0.0 or (region[p] == 0 and lower > pair_rbar[p])):
-        return n_rev
+    rr = PR[p, PR_R]
     d_end = math.sqrt(d2)
     dm, sm = closest_approach(p0, q0, p1, q1, dt)
     tm = tc - dt + sm * dt
-    if dm < pmin[p, 0]:
-        pmin[p, 0] = dm
-        pmin[p, 1] = tm
+    if dm < PR[p, PR_D]:
+        PR[p, PR_D] = dm
+        PR[p, PR_T] = tm
     if rr > 0.0:
-        rb = pair_rbar[p]
+        rb = PR[p, PR_RBAR]
         new_reg = _region(d_end, rr, rb)
-        old = region[p]
+        old = int(PR[p, PR_REG])
         deepest = max(old, max(new_reg, _region(dm, rr, rb)))
         if deepest != old or new_reg != old:
             d_start = 0.0
@@ -362,7 +409,7 @@ def _pair_step(
                 row5[3] = -lvl
                 row5[4] = d_end
                 n_rev = _put(rev, n_rev, row5)
-            region[p] = new_reg
+            PR[p, PR_REG] = new_reg
     return n_rev
 
 
@@ -817,8 +864,9 @@ def simulate(
     gcount = np.zeros(Hs, dtype=np.int64)
     gstart = np.zeros(Hs + 1, dtype=np.int64)
     gorder = np.zeros(N, dtype=np.int64)
-    pmin = np.empty((P, 2))
-    region = np.zeros(P, dtype=np.int64)
+    # one row per pair (its minimum, r, r_bar and region side by side: a crowd's pair
+    # loop touches one cache line per pair, not five arrays)
+    PR = np.zeros((P, 5))
     stats = np.zeros((N, N_AS))
     for i in range(N):
         stats[i, AS_T_SPEED_EXCEED] = -1.0
@@ -831,10 +879,12 @@ def simulate(
                 dd = X[a_, c] - X[b_, c]
                 d2 += dd * dd
             d = math.sqrt(d2)
-            pmin[p, 0] = d if (N <= CELL_MIN_AGENTS or d < cut) else np.inf
-            pmin[p, 1] = 0.0
+            PR[p, PR_D] = d if (N <= CELL_MIN_AGENTS or d < cut) else np.inf
+            PR[p, PR_T] = 0.0
+            PR[p, PR_R] = pair_r[p]
+            PR[p, PR_RBAR] = pair_rbar[p]
             if pair_r[p] > 0.0:
-                region[p] = _region(d, pair_r[p], pair_rbar[p])
+                PR[p, PR_REG] = _region(d, pair_r[p], pair_rbar[p])
             p += 1
 
     status = STATUS_OK
@@ -1088,31 +1138,18 @@ def simulate(
                     for a_ in range(N):
                         for b_ in range(a_ + 1, N):
                             p += 1
-                            # the bound of _pair_step, here first: most steps need no more
-                            e0 = X[a_, 0] - X[b_, 0]
-                            e1 = X[a_, 1] - X[b_, 1]
-                            f0 = prevX[a_, 0] - prevX[b_, 0]
-                            f1 = prevX[a_, 1] - prevX[b_, 1]
-                            g0 = prevQ[a_, 0] - prevQ[b_, 0]
-                            g1 = prevQ[a_, 1] - prevQ[b_, 1]
-                            h0 = K1X[a_, 0] - K1X[b_, 0]
-                            h1 = K1X[a_, 1] - K1X[b_, 1]
-                            d2 = e0 * e0 + e1 * e1
-                            d2s = f0 * f0 + f1 * f1
-                            v2 = max(g0 * g0, h0 * h0) + max(g1 * g1, h1 * h1)
-                            if n == 3:
-                                e2 = X[a_, 2] - X[b_, 2]
-                                f2 = prevX[a_, 2] - prevX[b_, 2]
-                                g2 = prevQ[a_, 2] - prevQ[b_, 2]
-                                h2 = K1X[a_, 2] - K1X[b_, 2]
-                                d2 += e2 * e2
-                                d2s += f2 * f2
-                                v2 += max(g2 * g2, h2 * h2)
-                            lower = math.sqrt(min(d2, d2s)) - 2.0 * dt * math.sqrt(v2)
-                            if lower > pmin[p, 0] and (
-                                pair_r[p] <= 0.0 or (region[p] == 0 and lower > pair_rbar[p])
+                            lower, dq, sq, simple = _pair_quick(a_, b_, X, prevX, prevQ, K1X, n, dt)
+                            if PR[p, PR_R] <= 0.0 or (
+                                PR[p, PR_REG] == 0.0 and lower > PR[p, PR_RBAR]
                             ):
-                                continue
+                                # cannot reach W this step: only the minimum may change
+                                if lower > PR[p, PR_D]:
+                                    continue
+                                if simple:
+                                    if dq < PR[p, PR_D]:
+                                        PR[p, PR_D] = dq
+                                        PR[p, PR_T] = tc - dt + sq * dt
+                                    continue
                             n_rev = _pair_step(
                                 p,
                                 a_,
@@ -1128,10 +1165,7 @@ def simulate(
                                 q0,
                                 p1,
                                 q1,
-                                pmin,
-                                region,
-                                pair_r,
-                                pair_rbar,
+                                PR,
                                 rev,
                                 n_rev,
                                 row5,
@@ -1140,6 +1174,18 @@ def simulate(
                     _build_grid(X, n, cut, cij, gkey, gcount, gstart, gorder)
                     Hs = gcount.shape[0]
                     zr = 1 if n == 3 else 0
+                    # a pair farther than cut + 8 dt vmax at the step's end stays beyond cut
+                    # over the step (by the bound of _pair_quick): it is not looked at
+                    vm2 = 0.0
+                    for i in range(N):
+                        a2 = K1X[i, 0] * K1X[i, 0] + K1X[i, 1] * K1X[i, 1]
+                        b2 = prevQ[i, 0] * prevQ[i, 0] + prevQ[i, 1] * prevQ[i, 1]
+                        if n == 3:
+                            a2 += K1X[i, 2] * K1X[i, 2]
+                            b2 += prevQ[i, 2] * prevQ[i, 2]
+                        vm2 = max(vm2, max(a2, b2))
+                    far = cut + 8.0 * dt * math.sqrt(vm2)
+                    far2 = far * far
                     for a_ in range(N):
                         for dx in range(-1, 2):
                             for dy in range(-1, 2):
@@ -1159,7 +1205,26 @@ def simulate(
                                             or cij[b_, 2] != jz
                                         ):
                                             continue
+                                        dd = (X[a_, 0] - X[b_, 0]) ** 2 + (X[a_, 1] - X[b_, 1]) ** 2
+                                        if n == 3:
+                                            dd += (X[a_, 2] - X[b_, 2]) ** 2
+                                        if dd > far2:
+                                            continue
                                         p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
+                                        lower, dq, sq, simple = _pair_quick(
+                                            a_, b_, X, prevX, prevQ, K1X, n, dt
+                                        )
+                                        if PR[p, PR_R] <= 0.0 or (
+                                            PR[p, PR_REG] == 0.0 and lower > PR[p, PR_RBAR]
+                                        ):
+                                            # cannot reach W this step: only the minimum may change
+                                            if lower > PR[p, PR_D]:
+                                                continue
+                                            if simple:
+                                                if dq < PR[p, PR_D]:
+                                                    PR[p, PR_D] = dq
+                                                    PR[p, PR_T] = tc - dt + sq * dt
+                                                continue
                                         n_rev = _pair_step(
                                             p,
                                             a_,
@@ -1175,10 +1240,7 @@ def simulate(
                                             q0,
                                             p1,
                                             q1,
-                                            pmin,
-                                            region,
-                                            pair_r,
-                                            pair_rbar,
+                                            PR,
                                             rev,
                                             n_rev,
                                             row5,
@@ -1366,7 +1428,7 @@ def simulate(
         status_agent,
         n_rec,
         np.array([n_obs, n_scan, n_gev, n_rev, n_cev], dtype=np.int64),
-        pmin,
+        PR[:, 0:2].copy(),
         stats,
         X,
         V,
