@@ -82,6 +82,9 @@ def main() -> None:
         "--horizon", type=float, default=20.0, help="simulated seconds per point of the curve"
     )
     ap.add_argument("--full", action="store_true", help="also run the whole swaps")
+    ap.add_argument(
+        "--repeat", type=int, default=3, help="best of this many runs per point (noisy machines)"
+    )
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
     Ns = [10, 25] if args.quick else [10, 25, 50, 100, 250, 500, 1000]
@@ -94,14 +97,18 @@ def main() -> None:
         have_rvo = False
         print("pyrvo not installed (pip install -e '.[bench]'): cbca only")
     run_cbca(2, 0.02)  # compile / load the cache
-    print(f"circle swap, dt = {DT} s, first {horizon:g} s; agent-steps per second")
+    print(
+        f"circle swap, dt = {DT} s, first {horizon:g} s; agent-steps per second "
+        f"(best of {1 if args.quick else max(1, args.repeat)}; one cbca run uses one core)"
+    )
     print(f"{'N':>6}{'cbca':>14}{'pyrvo':>14}{'cbca/pyrvo':>12}{'cbca us/agent-step':>20}")
+    repeat = 1 if args.quick else max(1, args.repeat)
     for N in Ns:
         steps = N * int(round(horizon / DT))
-        wc, _, _ = run_cbca(N, horizon)
+        wc = min(run_cbca(N, horizon)[0] for _ in range(repeat))
         line = f"{N:>6}{steps / wc:>14,.0f}"
         if have_rvo:
-            wr, _, _ = run_rvo(N, horizon)
+            wr = min(run_rvo(N, horizon)[0] for _ in range(repeat))
             line += f"{steps / wr:>14,.0f}{wr / wc:>12.2f}"
         else:
             line += f"{'-':>14}{'-':>12}"

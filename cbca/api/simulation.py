@@ -315,12 +315,16 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
     T_min = min([a.strategy.T0 for a in agents if a.runs_strategy] or [1.0])
     if any(a.strategy.sampling == "continuous" for a in agents if a.runs_strategy):
         T_min = dt
+    # First capacities of the event tables: the bound when it is small, else a size that
+    # rarely overflows (np.zeros memory is committed only where rows are written, so a
+    # large table costs what it holds; an overflow repeats the whole run)
+    n_strat = sum(1 for a in agents if a.runs_strategy)
     caps = [
-        min(int(n_obs_pairs * (duration / T_min + 2)) + 16, 1 << 18),
-        min(int(n_obs_pairs * (duration / T_min + 2)) + 16, 1 << 16),
-        1024,
-        256,
-        16,
+        min(int(n_obs_pairs * (duration / T_min + 2)) + 16, 1 << 22),
+        min(int(n_strat * (duration / T_min + 2)) + 16, 1 << 20),
+        min(int(n_strat * (n_steps + 1)) + 16, 1 << 20),
+        min(int(N * (N - 1) // 2 * 8) + 16, 1 << 18),
+        64,
     ]
     core_args = (behs, laws, kind, beh_slot, BP, SP, LP, law_slot, TRJ)
     return Packed(

@@ -1319,31 +1319,46 @@ def simulate(
                 ts = te
                 if te >= t1:
                     break
-                # everyone's position at te: i's own from its split path, the others' from
-                # their Hermite paths over the step
+                # the positions _observe reads at te: i's own from its split path, the
+                # others' from their Hermite paths over the step; those of the agents due
+                # now, and everyone's only when a far tick comes (due, or because a due
+                # agent is out of range: the test _observe makes, made here first)
                 fr = (te - tc) / H
-                reach = scan_radius[i] + 2.0 * vstep * H + 1e-9
-                for j in range(N):
-                    if j == i:
+                for c in range(3):
+                    pos[i, c] = Xn[i, c] if c < n else 0.0
+                R_i = SP[i, SP_R]
+                held = SP[i, SP_HELD] > 0.5
+                rescan = far_next[i] <= te + _EPS_T
+                for k in range(ntrk[i]):
+                    if trk_next[i, k] <= te + _EPS_T:
+                        j = trk_j[i, k]
+                        _position_at(j, fr, X, K1X, Xn, Qn, H, n, y3)
+                        for c in range(3):
+                            pos[j, c] = y3[c]
+                        d = math.sqrt(
+                            (pos[i, 0] - pos[j, 0]) ** 2
+                            + (pos[i, 1] - pos[j, 1]) ** 2
+                            + (pos[i, 2] - pos[j, 2]) ** 2
+                        )
+                        if not (d <= R_i or (held and d < scan_radius[i])):
+                            rescan = True
+                if rescan:
+                    reach = scan_radius[i] + 2.0 * vstep * H + 1e-9
+                    for j in range(N):
+                        if j == i or is_trk[i, j] == 1:
+                            continue  # tracked ones: filled above if due
+                        # agents beyond reach at the step's start are beyond range at te
+                        # too: their start positions do (no Hermite path needed)
+                        dj = 0.0
                         for c in range(n):
-                            pos[j, c] = Xn[i, c]
-                        for c in range(n, 3):
-                            pos[j, c] = 0.0
-                        continue
-                    # agents beyond reach at the step's start are beyond range at te too:
-                    # their start positions do (no Hermite path needed)
-                    dj = 0.0
-                    for c in range(n):
-                        dj += (X[i, c] - X[j, c]) ** 2
-                    if is_trk[i, j] == 0 and dj > reach * reach:
-                        for c in range(n):
-                            pos[j, c] = X[j, c]
-                        for c in range(n, 3):
-                            pos[j, c] = 0.0
-                        continue
-                    _position_at(j, fr, X, K1X, Xn, Qn, H, n, y3)
-                    for c in range(3):
-                        pos[j, c] = y3[c]
+                            dj += (X[i, c] - X[j, c]) ** 2
+                        if dj > reach * reach:
+                            for c in range(3):
+                                pos[j, c] = X[j, c] if c < n else 0.0
+                            continue
+                        _position_at(j, fr, X, K1X, Xn, Qn, H, n, y3)
+                        for c in range(3):
+                            pos[j, c] = y3[c]
                 n_obs, n_scan = _observe(
                     i,
                     te,
