@@ -4,8 +4,11 @@ reference that steps the same law (tests/naive.py), all measured in one run.
 
 A pair-step is one integration step of a two-agent run. The core runs through the real API
 (`cbca.api.simulate`, behaviours passed as first-class functions) and includes its Python
-set-up (validation, packing, the theorem's conditions). JIT compilation or cache loading
-happens before timing; each figure is the best of several repetitions.
+set-up (validation, packing, the theorem's conditions). Against the ceiling it keeps what
+the ceiling keeps, the report's outputs (as sweeps and batches do: the state recorded only
+at the start and the end); the rate with the state recorded at 100 Hz, as `cbca run` does
+for its recordings, is printed too. JIT compilation or cache loading happens before timing;
+each figure is the best of several repetitions.
 
     python benchmarks/bench_core.py           # the figures
     python benchmarks/bench_core.py --quick   # smoke run (CI), no claims
@@ -57,12 +60,14 @@ def main() -> None:
     simulate(example_461(args.sampling), 0.1, DT)  # compile / load the cache
     ceiling_461(10, DT)
     t_core, res = best_of(
-        lambda: simulate(example_461(args.sampling), T, DT, record_every=10), repeat
+        lambda: simulate(example_461(args.sampling), T, DT, record_every=steps), repeat
     )
+    t_rec, _ = best_of(lambda: simulate(example_461(args.sampling), T, DT, record_every=10), repeat)
     t_ceil, ceil = best_of(lambda: ceiling_461(steps, DT), repeat)
     t_naive, _ = best_of(lambda: naive_simulate(example_461(args.sampling), naive_T, DT), 1)
     rate = {
         "cbca core (numba, through the API)": steps / t_core,
+        "  the same, state recorded at 100 Hz": steps / t_rec,
         "hand-fused ceiling (benchmarks/ceiling.py)": steps / t_ceil,
         "naive reference (Python + NumPy)": naive_T / DT / t_naive,
     }

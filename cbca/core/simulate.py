@@ -197,22 +197,6 @@ def _desired_pair(i, t_mid, t_end, TRJ, DC, ROT, TRIG, exact):
 
 
 @jit(_nrt=False)
-def _behaviour_desired(i, t, TRJ, DC, n, des):
-    """The desired state of behaviour agent i at t into ``des`` (3n,), through the cache."""
-    q = _desired_cached(i, t, TRJ, DC)
-    if n == 2:
-        des[0] = q[0]
-        des[1] = q[1]
-        des[2] = q[3]
-        des[3] = q[4]
-        des[4] = q[6]
-        des[5] = q[7]
-    else:
-        for c in range(9):
-            des[c] = q[c]
-
-
-@jit(_nrt=False)
 def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, full, decide):
     """Control u of strategy agent i at (t, x, v): (4.3) with (4.4)/(4.24) and (4.7).
 
@@ -891,6 +875,7 @@ def simulate(
     status_t = 0.0
     status_agent = -1
     n_rec = 0
+    next_rec = 0  # the next recorded step (every record_every-th, and the last)
     s = 0
     while True:
         tc = s * dt
@@ -1001,13 +986,15 @@ def simulate(
                         ua0 += sc * w0
                         ua1 += sc * w1
                         ua2 += sc * w2
-                    nua = math.sqrt(ua0 * ua0 + ua1 * ua1 + ua2 * ua2)
-                    if nua > mu:
-                        sc = mu / nua
-                        ua0 *= sc
-                        ua1 *= sc
-                        ua2 *= sc
-                        nua = mu
+                    nua = 0.0
+                    if ua0 != 0.0 or ua1 != 0.0 or ua2 != 0.0:  # (most steps: no sample)
+                        nua = math.sqrt(ua0 * ua0 + ua1 * ua1 + ua2 * ua2)
+                        if nua > mu:
+                            sc = mu / nua
+                            ua0 *= sc
+                            ua1 *= sc
+                            ua2 *= sc
+                            nua = mu
                     # g of (4.4): kappa_g e inside mu_g/kappa_g, mu_g e/||e|| outside
                     kg = SP[i, SP_KAPPA_G]
                     mug = SP[i, SP_MU_G]
@@ -1022,7 +1009,7 @@ def simulate(
                     ud0 = f0 - gs * e0  # (4.4)
                     ud1 = f1 - gs * e1
                     ud2 = f2 - gs * e2
-                    w = 1.0 - nua / mu
+                    w = 1.0 - nua / mu if nua > 0.0 else 1.0
                     hg = 0.0
                     ff = 0.0
                     g = gam[i]
@@ -1030,12 +1017,12 @@ def simulate(
                         # h_gamma of (4.24) with the unperturbed ud (NOTES.md), the (4.5)
                         # norm, and the switch of (4.24): h_gamma does not depend on gamma,
                         # so gamma is decided first and k1 already uses it
-                        h0 = w * ud0 + ua0
-                        h1 = w * ud1 + ua1
-                        h2 = w * ud2 + ua2
-                        hg = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
                         ff = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
                         if SP[i, SP_DEADLOCK] > 0.5:
+                            h0 = w * ud0 + ua0
+                            h1 = w * ud1 + ua1
+                            h2 = w * ud2 + ua2
+                            hg = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
                             g = SP[i, SP_EPSILON] if (hg <= SP[i, SP_SIGMA] and nua > 0.0) else 0.0
                     if g > 0.0:
                         # (4.24): ud = xdd_d + kappa xd_d - (1 - gamma) g + gamma mu_g v_perp
@@ -1068,7 +1055,17 @@ def simulate(
                 else:
                     # behaviour kernels are called here, in the top-level function: a
                     # first-class function called from a non-inlined helper costs ~50 ns more
-                    _behaviour_desired(i, ts, TRJ, DC, n, des)
+                    yd0, yd1, yd2, yd3, yd4, yd5, yd6, yd7, yd8 = _desired_cached(i, ts, TRJ, DC)
+                    des[0] = yd0
+                    des[1] = yd1
+                    des[n] = yd3
+                    des[n + 1] = yd4
+                    des[2 * n] = yd6
+                    des[2 * n + 1] = yd7
+                    if n == 3:
+                        des[2] = yd2
+                        des[5] = yd5
+                        des[8] = yd8
                     if bp_of != i:
                         for c in range(n_bp):
                             bprow[c] = BP[i, c]
@@ -1247,7 +1244,8 @@ def simulate(
                                         )
 
             # ---- record ----
-            if s % record_every == 0 or s == n_steps:
+            if s == next_rec or s == n_steps:
+                next_rec += record_every
                 rec_t[n_rec] = tc
                 for i in range(N):
                     for c in range(n):
@@ -1278,6 +1276,34 @@ def simulate(
             if n == 3:
                 prevX[i, 2] = X[i, 2]
                 prevQ[i, 2] = K1X[i, 2]
+        redo = False  # does any observer have a sample instant inside the step?
+        for m in range(n_strat):
+            if nxt[strat[m]] < t1 - _EPS_T:
+                redo = True
+                break
+        if not redo:
+            # the common step: the update goes straight into the state
+            bad = -1
+            for i in range(N):
+                for c in range(3):
+                    if c < n:
+                        xv = X[i, c] + H / 6.0 * (
+                            KX[0, i, c] + 2.0 * KX[1, i, c] + 2.0 * KX[2, i, c] + KX[3, i, c]
+                        )
+                        vv = V[i, c] + H / 6.0 * (
+                            KV[0, i, c] + 2.0 * KV[1, i, c] + 2.0 * KV[2, i, c] + KV[3, i, c]
+                        )
+                        X[i, c] = xv
+                        V[i, c] = vv
+                        if bad < 0 and xv * 0.0 + vv * 0.0 != 0.0:  # inf or nan
+                            bad = i
+            s += 1
+            if bad >= 0:
+                status = STATUS_NONFINITE
+                status_t = s * dt
+                status_agent = bad
+                break
+            continue
         for i in range(N):
             for c in range(3):
                 if c < n:
