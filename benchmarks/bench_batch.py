@@ -49,11 +49,13 @@ def main() -> None:
     pos = positions(runs, args.seed)
     simulate_batch(agents, pos[:2], duration=0.01, dt=DT)  # compile / load the cache
 
-    # a single run's rate through the same kernel (one thread, one run)
+    # a single run's rate through the same kernel (one thread, one run; best of 5)
     numba.set_num_threads(1)
-    t = time.perf_counter()
-    simulate_batch(agents, pos[:1], duration=T, dt=DT)
-    single = time.perf_counter() - t
+    single = float("inf")
+    for k in range(1 if args.quick else 5):
+        t = time.perf_counter()
+        simulate_batch(agents, pos[k : k + 1], duration=T, dt=DT)
+        single = min(single, time.perf_counter() - t)
     walls = {}
     results = {}
     for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):

@@ -693,6 +693,19 @@ def test_closest_approach_physical_random(n, data, H):
     assert dense - res - 1e-12 <= d <= dense + 1e-12
 
 
+def test_closest_approach_narrow_dip_near_an_end():
+    # found by hypothesis: a pair that starts 2.2e-10 m apart and at rest, accelerating
+    # apart sideways; its minimum (1.59e-10 m at s ~ 2e-3) lies between the first two
+    # points of the coarse scan, where Newton alone stalled at s = 0 (2.25e-10 m)
+    p0 = np.array([0.0, -2.24744252e-10])
+    v = np.zeros(2)
+    a = np.array([1.0, 1.0]) * 0.05e-3
+    H = 1.0
+    d, dense, res = _check_ca(p0, v, p0 + v * H + 0.5 * a * H * H, v + a * H, H)
+    assert dense - res - 1e-12 <= d <= dense + 1e-12
+    assert d < 1.6e-10
+
+
 @FAST
 @given(dims, st.data(), st.floats(1e-3, 1.0))
 def test_closest_approach_arbitrary_random(n, data, H):

@@ -71,33 +71,30 @@ def simulate_batch(
         raise ValueError("initial positions and velocities must be finite")
     pair_r, pair_rbar = pk.pair_r, pk.pair_rbar
     P = len(pair_r)
-    caps = np.array(pk.caps, dtype=np.int64)
-    while True:
-        pmin = np.zeros((B, P, 2))
-        stats = np.zeros((B, N, core.N_AS))
-        counts = np.zeros((B, 5), dtype=np.int64)
-        status = np.zeros(B, dtype=np.int64)
-        final = np.zeros((B, N, n))
-        batch.simulate_batch(
-            *pk.core_args,
-            X0s,
-            V0s,
-            pair_r,
-            pair_rbar,
-            pk.speed_limit,
-            float(dt),
-            int(pk.n_steps),
-            caps,
-            pmin,
-            stats,
-            counts,
-            status,
-            final,
-        )
-        need = counts.max(axis=0)
-        if np.all(need <= caps):
-            break
-        caps = np.maximum(caps, need)
+    # a batch keeps no event rows, only how many each table had: tables of capacity 0
+    # (the core counts past its tables' capacity and never reads them)
+    caps = np.zeros(5, dtype=np.int64)
+    pmin = np.zeros((B, P, 2))
+    stats = np.zeros((B, N, core.N_AS))
+    counts = np.zeros((B, 5), dtype=np.int64)
+    status = np.zeros(B, dtype=np.int64)
+    final = np.zeros((B, N, n))
+    batch.simulate_batch(
+        *pk.core_args,
+        X0s,
+        V0s,
+        pair_r,
+        pair_rbar,
+        pk.speed_limit,
+        float(dt),
+        int(pk.n_steps),
+        caps,
+        pmin,
+        stats,
+        counts,
+        status,
+        final,
+    )
     bad = np.flatnonzero(status != core.STATUS_OK)
     if len(bad):
         raise SimulationError(

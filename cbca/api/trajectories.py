@@ -179,33 +179,35 @@ def evaluate(traj: Trajectory, t: np.ndarray, n: int) -> np.ndarray:
     M = int(row[1])
     knots = row[SPLINE_HEAD:].reshape(-1, SPLINE_KNOT)[:M]
     tk = knots[:, 0]
-    j = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, max(M - 2, 0))
-    for m in range(len(t)):
-        if M == 1 or t[m] <= tk[0]:
-            out[m, 0] = knots[0, 1:4]
-            continue
-        if t[m] >= tk[-1]:
-            out[m, 0] = knots[-1, 1:4]
-            continue
-        k0, k1 = knots[j[m]], knots[j[m] + 1]
-        h = k1[0] - k0[0]
-        s = (t[m] - k0[0]) / h
-        p0, q0, p1, q1 = k0[1:4], k0[4:7] * h, k1[1:4], k1[4:7] * h
-        out[m, 0] = (
-            (2 * s**3 - 3 * s**2 + 1) * p0
-            + (s**3 - 2 * s**2 + s) * q0
-            + (-2 * s**3 + 3 * s**2) * p1
-            + (s**3 - s**2) * q1
-        )
-        out[m, 1] = (
-            (6 * s**2 - 6 * s) * p0
-            + (3 * s**2 - 4 * s + 1) * q0
-            + (-6 * s**2 + 6 * s) * p1
-            + (3 * s**2 - 2 * s) * q1
-        ) / h
-        out[m, 2] = (
-            (12 * s - 6) * p0 + (6 * s - 4) * q0 + (-12 * s + 6) * p1 + (6 * s - 2) * q1
-        ) / (h * h)
+    if M == 1:
+        out[:, 0] = knots[0, 1:4]
+        return out[:, :, :n]
+    j = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, M - 2)
+    k0, k1 = knots[j], knots[j + 1]
+    h = (k1[:, 0] - k0[:, 0])[:, None]
+    s = (t[:, None] - k0[:, 0:1]) / h
+    p0, q0, p1, q1 = k0[:, 1:4], k0[:, 4:7] * h, k1[:, 1:4], k1[:, 4:7] * h
+    out[:, 0] = (
+        (2 * s**3 - 3 * s**2 + 1) * p0
+        + (s**3 - 2 * s**2 + s) * q0
+        + (-2 * s**3 + 3 * s**2) * p1
+        + (s**3 - s**2) * q1
+    )
+    out[:, 1] = (
+        (6 * s**2 - 6 * s) * p0
+        + (3 * s**2 - 4 * s + 1) * q0
+        + (-6 * s**2 + 6 * s) * p1
+        + (3 * s**2 - 2 * s) * q1
+    ) / h
+    out[:, 2] = ((12 * s - 6) * p0 + (6 * s - 4) * q0 + (-12 * s + 6) * p1 + (6 * s - 2) * q1) / (
+        h * h
+    )
+    # outside [t_0, t_last] the first and last knots are held
+    before = t <= tk[0]
+    after = t >= tk[-1]
+    out[before, 0] = knots[0, 1:4]
+    out[after, 0] = knots[-1, 1:4]
+    out[before | after, 1:] = 0.0
     return out[:, :, :n]
 
 

@@ -71,7 +71,34 @@ def closest_approach(p0, q0, p1, q1, H):
             s = sk
     v = _norm2_at(min(1.0, max(0.0, -cp / cc)), p0, q0, p1, q1, H, n)
     if v < best_grid:
+        best_grid = v
         s = min(1.0, max(0.0, -cp / cc))
+    # Golden-section search around the best point of the scan (a dip narrower than the
+    # grid, e.g. a pair that starts almost together and at rest, lies between two of its
+    # points), then Newton polishes.
+    lo = max(0.0, s - 1.0 / 16.0)
+    hi = min(1.0, s + 1.0 / 16.0)
+    gr = 0.6180339887498949
+    xa = hi - gr * (hi - lo)
+    xb = lo + gr * (hi - lo)
+    fa = _norm2_at(xa, p0, q0, p1, q1, H, n)
+    fb = _norm2_at(xb, p0, q0, p1, q1, H, n)
+    for _ in range(48):
+        if fa <= fb:
+            hi = xb
+            xb = xa
+            fb = fa
+            xa = hi - gr * (hi - lo)
+            fa = _norm2_at(xa, p0, q0, p1, q1, H, n)
+        else:
+            lo = xa
+            xa = xb
+            fa = fb
+            xb = lo + gr * (hi - lo)
+            fb = _norm2_at(xb, p0, q0, p1, q1, H, n)
+    sg = xa if fa <= fb else xb
+    if min(fa, fb) < best_grid:
+        s = sg
     for _ in range(8):
         s2 = s * s
         d00 = 6 * s2 - 6 * s

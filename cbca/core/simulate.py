@@ -17,6 +17,24 @@ Time stepping
     start of each (sub)step and held over it. With dt = 1e-3 s the schedule is the same as
     splitting every agent at every instant and the paths agree to ~1e-10 m.
 
+    Pass 1 runs stage by stage over all agents (the agents' independent stages overlap in
+    the processor), with the strategy law written into the loop (a call with ~50
+    arguments per stage cost more than the law; :func:`_strategy` is the same law for pass
+    2, and tests hold both to tests/naive.py). Desired states come from a two-slot cache:
+    a whole step's midpoint and end are evaluated together, each harmonic term's sine
+    turned on from the previous step's end by w dt and evaluated afresh every
+    ``TRIG_EXACT_EVERY`` steps (:func:`cbca.core.trajectory.desired3_pair`; within ~1e-14
+    of direct evaluation).
+
+Pair minima
+    Every pair's minimum distance over the continuous path: a bound from the ends of each
+    step settles most steps (in the step loop); only a step whose minimum may lie inside
+    it, or that may reach W, gets the closest approach of the pair's cubic Hermite path
+    (:func:`_pair_step`). Above ``CELL_MIN_AGENTS`` agents only pairs in the same or
+    adjacent cells of a grid of the largest scan radius are looked at, and of those only
+    the ones that can come within that radius: minima are exact below it, +inf for pairs
+    that never come that close.
+
 Observation schedules (one per ordered pair, without O(N^2) work per step)
     An observer *tracks* the agents it has in range, each with its own schedule from the
     sampling law, and samples every agent it does not track at its *far ticks*, spaced by
@@ -28,8 +46,8 @@ Observation schedules (one per ordered pair, without O(N^2) work per step)
     (``held = 0``, the physical reading); with ``held = 1`` (y(t_k) is held even beyond R,
     the literal reading of (4.8)) it is R + eta_x T(R), beyond which a held sample cannot
     produce any ua before the next one. While an observer tracks every other agent it has
-    no far ticks. Per step the cost is O(N) plus the tracked pairs (plus O(N^2) for the
-    pair minima, which are tracked for every pair).
+    no far ticks. Per step the cost is O(N) plus the tracked pairs and the pairs that the
+    pair minima look at.
 """
 
 from __future__ import annotations
@@ -279,57 +297,6 @@ def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, f
 
 
 @jit(_nrt=False)
-def _pair_quick(a_, b_, X, prevX, prevQ, K1X, n, dt):
-    """What pair (a_, b_) needs for the step that ended now, without the full look.
-
-    Returns (lower, d, s, simple): ``lower`` bounds the pair's distance over the step from
-    below (it stays within 2 dt * the larger end speed of its relative motion of the
-    nearer end); ``simple`` says that :func:`closest_approach` would find its minimum
-    ``d`` at an end (s = 0 or 1) without searching (the same tests, in the same order), so
-    a pair that cannot reach W this step needs no :func:`_pair_step`.
-    """
-    e0 = X[a_, 0] - X[b_, 0]
-    e1 = X[a_, 1] - X[b_, 1]
-    f0 = prevX[a_, 0] - prevX[b_, 0]
-    f1 = prevX[a_, 1] - prevX[b_, 1]
-    g0 = prevQ[a_, 0] - prevQ[b_, 0]
-    g1 = prevQ[a_, 1] - prevQ[b_, 1]
-    h0 = K1X[a_, 0] - K1X[b_, 0]
-    h1 = K1X[a_, 1] - K1X[b_, 1]
-    d2 = e0 * e0 + e1 * e1
-    d2s = f0 * f0 + f1 * f1
-    v2 = max(g0 * g0, h0 * h0) + max(g1 * g1, h1 * h1)
-    c0 = e0 - f0
-    c1 = e1 - f1
-    cc = c0 * c0 + c1 * c1
-    cp = c0 * f0 + c1 * f1
-    gs = f0 * g0 + f1 * g1
-    ge = e0 * h0 + e1 * h1
-    if n == 3:
-        e2 = X[a_, 2] - X[b_, 2]
-        f2 = prevX[a_, 2] - prevX[b_, 2]
-        g2 = prevQ[a_, 2] - prevQ[b_, 2]
-        h2 = K1X[a_, 2] - K1X[b_, 2]
-        d2 += e2 * e2
-        d2s += f2 * f2
-        v2 += max(g2 * g2, h2 * h2)
-        c2 = e2 - f2
-        cc += c2 * c2
-        cp += c2 * f2
-        gs += f2 * g2
-        ge += e2 * h2
-    near = min(d2, d2s)
-    d = math.sqrt(near)
-    lower = d - 2.0 * dt * math.sqrt(v2)
-    sm = 0.0 if d2s <= d2 else 1.0
-    simple = cc == 0.0
-    if not simple:
-        sc = -cp / cc
-        simple = (sc <= 0.0 or sc >= 1.0) and not (gs < 0.0 and ge > 0.0)
-    return lower, d, sm, simple
-
-
-@jit(_nrt=False)
 def _pair_step(
     p,
     a_,
@@ -352,7 +319,7 @@ def _pair_step(
 ):
     """Closest approach of pair p = (a_, b_) over the step that ended at tc, and its
     entries into and exits from W and Omega; returns the region-table count. Called for the
-    steps :func:`_pair_quick` cannot settle."""
+    steps that the bound in the step loop cannot settle."""
     d2 = 0.0
     for c in range(n):
         p0[c] = prevX[a_, c] - prevX[b_, c]
@@ -848,6 +815,7 @@ def simulate(
     gcount = np.zeros(Hs, dtype=np.int64)
     gstart = np.zeros(Hs + 1, dtype=np.int64)
     gorder = np.zeros(N, dtype=np.int64)
+    cand = np.zeros(N, dtype=np.int64)  # the agents a pair loop looks at with one agent
     # one row per pair (its minimum, r, r_bar and region side by side: a crowd's pair
     # loop touches one cache line per pair, not five arrays)
     PR = np.zeros((P, 5))
@@ -1130,49 +1098,11 @@ def simulate(
             # adjacent cells of side ``cut`` (the largest detection radius): their minima are
             # exact below cut, and a pair that never comes within cut keeps +inf.
             if s > 0:
-                if N <= CELL_MIN_AGENTS:
-                    p = -1
-                    for a_ in range(N):
-                        for b_ in range(a_ + 1, N):
-                            p += 1
-                            lower, dq, sq, simple = _pair_quick(a_, b_, X, prevX, prevQ, K1X, n, dt)
-                            if PR[p, PR_R] <= 0.0 or (
-                                PR[p, PR_REG] == 0.0 and lower > PR[p, PR_RBAR]
-                            ):
-                                # cannot reach W this step: only the minimum may change
-                                if lower > PR[p, PR_D]:
-                                    continue
-                                if simple:
-                                    if dq < PR[p, PR_D]:
-                                        PR[p, PR_D] = dq
-                                        PR[p, PR_T] = tc - dt + sq * dt
-                                    continue
-                            n_rev = _pair_step(
-                                p,
-                                a_,
-                                b_,
-                                tc,
-                                dt,
-                                n,
-                                prevX,
-                                prevQ,
-                                X,
-                                K1X,
-                                p0,
-                                q0,
-                                p1,
-                                q1,
-                                PR,
-                                rev,
-                                n_rev,
-                                row5,
-                            )
-                else:
+                far2 = np.inf
+                if N > CELL_MIN_AGENTS:
                     _build_grid(X, n, cut, cij, gkey, gcount, gstart, gorder)
-                    Hs = gcount.shape[0]
-                    zr = 1 if n == 3 else 0
                     # a pair farther than cut + 8 dt vmax at the step's end stays beyond cut
-                    # over the step (by the bound of _pair_quick): it is not looked at
+                    # over the step (by the bound below): it is not looked at
                     vm2 = 0.0
                     for i in range(N):
                         a2 = K1X[i, 0] * K1X[i, 0] + K1X[i, 1] * K1X[i, 1]
@@ -1183,7 +1113,16 @@ def simulate(
                         vm2 = max(vm2, max(a2, b2))
                     far = cut + 8.0 * dt * math.sqrt(vm2)
                     far2 = far * far
-                    for a_ in range(N):
+                for a_ in range(N):
+                    # the agents b_ > a_ to look at: all, or those of the neighbouring cells
+                    nc = 0
+                    if N <= CELL_MIN_AGENTS:
+                        for b_ in range(a_ + 1, N):
+                            cand[nc] = b_
+                            nc += 1
+                    else:
+                        Hs = gcount.shape[0]
+                        zr = 1 if n == 3 else 0
                         for dx in range(-1, 2):
                             for dy in range(-1, 2):
                                 for dz in range(-zr, zr + 1):
@@ -1205,43 +1144,82 @@ def simulate(
                                         dd = (X[a_, 0] - X[b_, 0]) ** 2 + (X[a_, 1] - X[b_, 1]) ** 2
                                         if n == 3:
                                             dd += (X[a_, 2] - X[b_, 2]) ** 2
-                                        if dd > far2:
-                                            continue
-                                        p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
-                                        lower, dq, sq, simple = _pair_quick(
-                                            a_, b_, X, prevX, prevQ, K1X, n, dt
-                                        )
-                                        if PR[p, PR_R] <= 0.0 or (
-                                            PR[p, PR_REG] == 0.0 and lower > PR[p, PR_RBAR]
-                                        ):
-                                            # cannot reach W this step: only the minimum may change
-                                            if lower > PR[p, PR_D]:
-                                                continue
-                                            if simple:
-                                                if dq < PR[p, PR_D]:
-                                                    PR[p, PR_D] = dq
-                                                    PR[p, PR_T] = tc - dt + sq * dt
-                                                continue
-                                        n_rev = _pair_step(
-                                            p,
-                                            a_,
-                                            b_,
-                                            tc,
-                                            dt,
-                                            n,
-                                            prevX,
-                                            prevQ,
-                                            X,
-                                            K1X,
-                                            p0,
-                                            q0,
-                                            p1,
-                                            q1,
-                                            PR,
-                                            rev,
-                                            n_rev,
-                                            row5,
-                                        )
+                                        if dd <= far2:
+                                            cand[nc] = b_
+                                            nc += 1
+                    for m2 in range(nc):
+                        b_ = cand[m2]
+                        p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
+                        # What the pair needs for this step, without the full look: a lower
+                        # bound of its distance over the step (it stays within 2 dt * the
+                        # larger end speed of its relative motion of the nearer end), and
+                        # whether closest_approach would find the minimum at an end without
+                        # searching (its own first tests, in the same order).
+                        e0 = X[a_, 0] - X[b_, 0]
+                        e1 = X[a_, 1] - X[b_, 1]
+                        f0 = prevX[a_, 0] - prevX[b_, 0]
+                        f1 = prevX[a_, 1] - prevX[b_, 1]
+                        g0 = prevQ[a_, 0] - prevQ[b_, 0]
+                        g1 = prevQ[a_, 1] - prevQ[b_, 1]
+                        h0 = K1X[a_, 0] - K1X[b_, 0]
+                        h1 = K1X[a_, 1] - K1X[b_, 1]
+                        d2 = e0 * e0 + e1 * e1
+                        d2s = f0 * f0 + f1 * f1
+                        v2 = max(g0 * g0, h0 * h0) + max(g1 * g1, h1 * h1)
+                        c0 = e0 - f0
+                        c1 = e1 - f1
+                        cc = c0 * c0 + c1 * c1
+                        cp = c0 * f0 + c1 * f1
+                        gs_ = f0 * g0 + f1 * g1
+                        ge_ = e0 * h0 + e1 * h1
+                        if n == 3:
+                            e2 = X[a_, 2] - X[b_, 2]
+                            f2 = prevX[a_, 2] - prevX[b_, 2]
+                            g2 = prevQ[a_, 2] - prevQ[b_, 2]
+                            h2 = K1X[a_, 2] - K1X[b_, 2]
+                            d2 += e2 * e2
+                            d2s += f2 * f2
+                            v2 += max(g2 * g2, h2 * h2)
+                            c2 = e2 - f2
+                            cc += c2 * c2
+                            cp += c2 * f2
+                            gs_ += f2 * g2
+                            ge_ += e2 * h2
+                        dq = math.sqrt(min(d2, d2s))
+                        lower = dq - 2.0 * dt * math.sqrt(v2)
+                        if PR[p, PR_R] <= 0.0 or (PR[p, PR_REG] == 0.0 and lower > PR[p, PR_RBAR]):
+                            # cannot reach W this step: only the minimum may change
+                            if lower > PR[p, PR_D]:
+                                continue
+                            simple = cc == 0.0 or (
+                                (-cp / cc <= 0.0 or -cp / cc >= 1.0)
+                                and not (gs_ < 0.0 and ge_ > 0.0)
+                            )
+                            if simple:
+                                if dq < PR[p, PR_D]:
+                                    PR[p, PR_D] = dq
+                                    PR[p, PR_T] = tc - dt + (0.0 if d2s <= d2 else 1.0) * dt
+                                continue
+                        n_rev = _pair_step(
+                            p,
+                            a_,
+                            b_,
+                            tc,
+                            dt,
+                            n,
+                            prevX,
+                            prevQ,
+                            X,
+                            K1X,
+                            p0,
+                            q0,
+                            p1,
+                            q1,
+                            PR,
+                            rev,
+                            n_rev,
+                            row5,
+                        )
 
             # ---- record ----
             if s == next_rec or s == n_steps:

@@ -50,8 +50,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
+from rerun.components import LineStrip2DBatch, LineStrip3DBatch
+from rerun.encodings import Vec2DBatch, Vec3DBatch
 
 from cbca.api.trajectories import SetPoint, evaluate
 from cbca.record import RunInfo
@@ -114,6 +117,17 @@ def _ui(points: float) -> float:
 
 def _vec(v) -> str:
     return "(" + ", ".join(f"{x:.4g}" for x in v) + ")"
+
+
+def _segments(seg: np.ndarray) -> pa.Array:
+    """Many two-point line strips, ``seg`` (K, 2, n), as the Arrow array a LineStrips
+    column takes: built in one go (rerun's converter loops over the strips in Python,
+    ~0.2 ms per 1000)."""
+    n = seg.shape[2]
+    vec, batch = (Vec2DBatch, LineStrip2DBatch) if n == 2 else (Vec3DBatch, LineStrip3DBatch)
+    inner = vec(np.ascontiguousarray(seg, dtype=np.float32).reshape(-1, n)).as_arrow_array()
+    offsets = pa.array(np.arange(0, 2 * len(seg) + 1, 2, dtype=np.int32))
+    return pa.ListArray.from_arrays(offsets, inner, type=batch._ARROW_DATATYPE)
 
 
 def _desired_is_meaningful(agent) -> bool:
@@ -361,7 +375,9 @@ def _log_agents(rec: rr.RecordingStream, sc: _Scene) -> None:
                 static=True,
             )
             rec.send_columns(
-                f"{base}/trail", indexes=[_times(sc.t[1:])], columns=L.columns(strips=segments)
+                f"{base}/trail",
+                indexes=[_times(sc.t[1:])],
+                columns=L.columns(strips=_segments(segments)),
             )
         for key, vec, alpha in (("velocity", sc.V[:, i], 200), ("control", sc.U[:, i], 120)):
             scale = 1.0 if key == "velocity" else sc.u_scale
@@ -489,7 +505,9 @@ def _log_observations(rec: rr.RecordingStream, sc: _Scene) -> None:
         rec.send_columns(
             f"{base}/line",
             indexes=[_times(sc.t[send])],
-            columns=L.columns(strips=strips).partition(lengths=on[send].astype(np.int64)),
+            columns=L.columns(strips=_segments(strips)).partition(
+                lengths=on[send].astype(np.int64)
+            ),
         )
 
 
