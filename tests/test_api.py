@@ -32,6 +32,7 @@ def test_numpy_evaluation_equals_the_core(traj):
     for k, tk in enumerate(t):
         eval_desired(traj.row(2), float(tk), 2, buf)
         np.testing.assert_allclose(a[k], buf.reshape(3, 2), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(evaluate(traj, t, 2, positions_only=True), a[:, 0], atol=1e-12)
 
 
 def test_sup_feedforward_of_the_461_circle():

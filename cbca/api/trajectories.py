@@ -152,8 +152,9 @@ class Waypoints:
 Trajectory = SetPoint | Line | Circle | FigureEight | Waypoints
 
 
-def evaluate(traj: Trajectory, t: np.ndarray, n: int) -> np.ndarray:
-    """x_d, xd_d, xdd_d at times t: array (len(t), 3, n).
+def evaluate(traj: Trajectory, t: np.ndarray, n: int, positions_only: bool = False) -> np.ndarray:
+    """x_d, xd_d, xdd_d at times t: array (len(t), 3, n); x_d alone, (len(t), n), with
+    ``positions_only``.
 
     Vectorised NumPy on the same packed row the core reads (no numba needed, so loading
     and validating a scenario stays fast); ``tests/test_core_kernels.py`` checks it against
@@ -162,6 +163,14 @@ def evaluate(traj: Trajectory, t: np.ndarray, n: int) -> np.ndarray:
     row = traj.row(n)
     t = np.asarray(t, dtype=float)
     out = np.zeros((len(t), 3, 3))
+    if int(row[0]) == KIND_HARMONIC and positions_only:
+        p = row[2:5] + np.outer(t, row[5:8])
+        for k in range(int(row[1])):
+            base = HARMONIC_HEAD + HARMONIC_TERM * k
+            w = row[base]
+            p += np.outer(np.cos(w * t), row[base + 1 : base + 4])
+            p += np.outer(np.sin(w * t), row[base + 4 : base + 7])
+        return p[:, :n]
     if int(row[0]) == KIND_HARMONIC:
         out[:, 0] = row[2:5] + np.outer(t, row[5:8])
         out[:, 1] = row[5:8]
@@ -181,7 +190,7 @@ def evaluate(traj: Trajectory, t: np.ndarray, n: int) -> np.ndarray:
     tk = knots[:, 0]
     if M == 1:
         out[:, 0] = knots[0, 1:4]
-        return out[:, :, :n]
+        return out[:, 0, :n] if positions_only else out[:, :, :n]
     j = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, M - 2)
     k0, k1 = knots[j], knots[j + 1]
     h = (k1[:, 0] - k0[:, 0])[:, None]
@@ -208,6 +217,8 @@ def evaluate(traj: Trajectory, t: np.ndarray, n: int) -> np.ndarray:
     out[before, 0] = knots[0, 1:4]
     out[after, 0] = knots[-1, 1:4]
     out[before | after, 1:] = 0.0
+    if positions_only:
+        return out[:, 0, :n]
     return out[:, :, :n]
 
 

@@ -417,9 +417,9 @@ def _log_desired(rec: rr.RecordingStream, sc: _Scene) -> None:
             )
             continue
         k = int(min(_MAX_PATH_POINTS, max(200, duration / 0.05)))
-        path = evaluate(agent.desired, np.linspace(0.0, duration, k), sc.n)[:, 0]
+        path = evaluate(agent.desired, np.linspace(0.0, duration, k), sc.n, positions_only=True)
         rec.log(base, L(strips=[path], colors=[faint], radii=[_ui(1.0)]), static=True)
-        now = evaluate(agent.desired, sc.t, sc.n)[:, 0]
+        now = evaluate(agent.desired, sc.t, sc.n, positions_only=True)
         rec.log(f"{base}/now", P.from_fields(radii=[0.5 * sc.disc], colors=[faint]), static=True)
         rec.send_columns(f"{base}/now", indexes=[_times(sc.t)], columns=P.columns(positions=now))
 
