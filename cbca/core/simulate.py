@@ -111,6 +111,11 @@ AS_MAX_UA = 7
 AS_MAX_SPEED_EXCESS = 8  # max(speed - speed_limit, 0)
 N_AS = 10
 
+# Columns of the per-step scratch ``aux`` (strategy agents, at k1).
+AUX_UA = 0  # ||ua||
+AUX_45 = 1  # ||xdd_d + kappa xd_d|| (4.5)
+AUX_COINC = 2  # coincidences x = y_k
+
 # Event tables (rows, columns).
 OBS_COLS = 9  # t, observer, observed, T_k, distance, observed(0/1), y(3)
 SCAN_COLS = 3  # t, observer, T_far
@@ -215,13 +220,11 @@ def _desired_pair(i, t_mid, t_end, TRJ, DC, ROT, TRIG, exact):
 
 
 @jit(_nrt=False)
-def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, full, decide):
+def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, full):
     """Control u of strategy agent i at (t, x, v): (4.3) with (4.4)/(4.24) and (4.7).
 
     Three components (the third is 0 in 2D). Returns (u0, u1, u2, ||ua||, h_gamma,
-    ||xdd_d + kappa xd_d||, coincidences, gamma); h_gamma and the (4.5) norm only when
-    ``full``. With ``decide`` (and ``full``) gamma is decided here by (4.24) from h_gamma,
-    which does not depend on it, and u uses the new value; else u uses ``gamma_i``.
+    ||xdd_d + kappa xd_d||, coincidences); h_gamma and the (4.5) norm only when ``full``.
     ``DC`` caches each agent's desired states (:func:`_desired_cached`).
     """
     mu = SP[i, SP_MU]
@@ -281,9 +284,6 @@ def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, f
         h2 = w * ud2 + ua2
         hg = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
         ff = math.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
-        if decide:
-            # (4.24): gamma = epsilon if h_gamma <= sigma and ||ua|| > 0, else 0
-            gamma_i = SP[i, SP_EPSILON] if (hg <= SP[i, SP_SIGMA] and nua > 0.0) else 0.0
     if gamma_i > 0.0:
         # (4.24): ud = xdd_d + kappa xd_d - (1 - gamma) g + gamma mu_g v_perp
         q0, q1, q2 = perpendicular3(ua0, ua1, ua2)
@@ -293,7 +293,7 @@ def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, f
     u0 = w * ud0 + ua0 - kappa * v0  # (4.3)
     u1 = w * ud1 + ua1 - kappa * v1
     u2 = w * ud2 + ua2 - kappa * v2
-    return u0, u1, u2, nua, hg, ff, coinc, gamma_i
+    return u0, u1, u2, nua, hg, ff, coinc
 
 
 @jit(_nrt=False)
@@ -440,6 +440,14 @@ def _next_event(i, far_next, trk_next, ntrk):
 
 
 @jit(_nrt=False)
+def _still_tracked(d, R_i, held, scan_r):
+    """A tracked agent sampled at distance d stays tracked: within R, or, when samples
+    beyond R are held, within the scan radius (else its schedule ends and a far tick
+    comes at once)."""
+    return d <= R_i or (held and d < scan_r)
+
+
+@jit(_nrt=False)
 def _observe(
     i,
     tc,
@@ -491,7 +499,7 @@ def _observe(
         seen = d <= R_i
         for c in range(3):
             y3[c] = pos[j, c]
-        if seen or (held and d < scan_radius[i]):
+        if _still_tracked(d, R_i, held, scan_radius[i]):
             T = law(min(d, R_i), seen, LP[i])
             trk_next[i, k] = t_next_step if T <= 0.0 else tc + T
             for c in range(3):
@@ -565,11 +573,11 @@ def _rk4_alone(i, tc, H, X, V, SP, TRJ, DC, ntrk, trk_y, gamma_i, n):
     v0 = V[i, 0]
     v1 = V[i, 1]
     v2 = V[i, 2] if n == 3 else 0.0
-    a0, a1, a2, nua, hg, ff, co, _ = _strategy(
-        i, tc, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, False, False
+    a0, a1, a2, nua, hg, ff, co = _strategy(
+        i, tc, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, False
     )
     hh = 0.5 * H
-    b0, b1, b2, _, _, _, _, _ = _strategy(
+    b0, b1, b2, _, _, _, _ = _strategy(
         i,
         tc + hh,
         x0 + hh * v0,
@@ -585,9 +593,8 @@ def _rk4_alone(i, tc, H, X, V, SP, TRJ, DC, ntrk, trk_y, gamma_i, n):
         trk_y,
         gamma_i,
         False,
-        False,
     )
-    c0, c1, c2, _, _, _, _, _ = _strategy(
+    c0, c1, c2, _, _, _, _ = _strategy(
         i,
         tc + hh,
         x0 + hh * (v0 + hh * a0),
@@ -603,10 +610,9 @@ def _rk4_alone(i, tc, H, X, V, SP, TRJ, DC, ntrk, trk_y, gamma_i, n):
         trk_y,
         gamma_i,
         False,
-        False,
     )
     # stage velocities: k1x = v, k2x = v + hh a, k3x = v + hh b, k4x = v + H c
-    e0, e1, e2, _, _, _, _, _ = _strategy(
+    e0, e1, e2, _, _, _, _ = _strategy(
         i,
         tc + H,
         x0 + H * (v0 + hh * b0),
@@ -621,7 +627,6 @@ def _rk4_alone(i, tc, H, X, V, SP, TRJ, DC, ntrk, trk_y, gamma_i, n):
         ntrk,
         trk_y,
         gamma_i,
-        False,
         False,
     )
     # x' = v: sum of stage velocities; v' = u
@@ -739,7 +744,7 @@ def simulate(
     TRIG = np.zeros((N, 2 * kmax))  # cos, sin of w_k t at the last step's end
     for i in range(N):
         harmonic_rotation(TRJ[i], dt, ROT[i])
-    aux = np.zeros((N, 4))
+    aux = np.zeros((N, 3))  # per strategy agent at k1: ||ua||, (4.5) norm, coincidences
     des = np.empty(3 * n)
     out = np.empty(2 * n)
     pos = np.zeros((N, 3))
@@ -773,17 +778,11 @@ def simulate(
             if SP[i, SP_HELD] > 0.5:
                 scan_radius[i] = SP[i, SP_R] + SP[i, SP_ETA_X] * max(T_far[i], LP[i, LP_DT])
     strat = np.empty(n_strat, dtype=np.int64)
-    n_beh = N - n_strat
-    behv = np.empty(n_beh, dtype=np.int64)
     m = 0
-    m2 = 0
     for i in range(N):
         if kind[i] == KIND_STRATEGY:
             strat[m] = i
             m += 1
-        else:
-            behv[m2] = i
-            m2 += 1
     # a behaviour kernel gets its agent's parameter row copied into one scratch array,
     # refreshed when the agent changes (a view BP[i] per call would be reference-counted
     # on every call); kernels treat their parameters as read-only
@@ -978,9 +977,7 @@ def simulate(
                     ud1 = f1 - gs * e1
                     ud2 = f2 - gs * e2
                     w = 1.0 - nua / mu if nua > 0.0 else 1.0
-                    hg = 0.0
                     ff = 0.0
-                    g = gam[i]
                     if st == 0:
                         # h_gamma of (4.24) with the unperturbed ud (NOTES.md), the (4.5)
                         # norm, and the switch of (4.24): h_gamma does not depend on gamma,
@@ -991,7 +988,11 @@ def simulate(
                             h1 = w * ud1 + ua1
                             h2 = w * ud2 + ua2
                             hg = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
-                            g = SP[i, SP_EPSILON] if (hg <= SP[i, SP_SIGMA] and nua > 0.0) else 0.0
+                            n_gev, _ = _gamma_switch(i, tc, hg, nua, SP, gam, gev, n_gev, row4)
+                        aux[i, AUX_UA] = nua
+                        aux[i, AUX_45] = ff
+                        aux[i, AUX_COINC] = co
+                    g = gam[i]
                     if g > 0.0:
                         # (4.24): ud = xdd_d + kappa xd_d - (1 - gamma) g + gamma mu_g v_perp
                         pq0, pq1, pq2 = perpendicular3(ua0, ua1, ua2)
@@ -1001,18 +1002,6 @@ def simulate(
                     u0 = w * ud0 + ua0 - kappa * v0  # (4.3)
                     u1 = w * ud1 + ua1 - kappa * v1
                     u2 = w * ud2 + ua2 - kappa * v2
-                    if st == 0:
-                        if g != gam[i]:
-                            gam[i] = g
-                            row4[0] = tc
-                            row4[1] = i
-                            row4[2] = hg
-                            row4[3] = g
-                            n_gev = _put(gev, n_gev, row4)
-                        aux[i, 0] = nua
-                        aux[i, 1] = hg
-                        aux[i, 2] = ff
-                        aux[i, 3] = co
                     KX[st, i, 0] = v0
                     KX[st, i, 1] = v1
                     KV[st, i, 0] = u0
@@ -1050,7 +1039,7 @@ def simulate(
                 continue
             # ---- after k1: checks, closest approach, record ----
             for i in range(N):
-                if kind[i] == KIND_STRATEGY and aux[i, 3] > 0.0:
+                if kind[i] == KIND_STRATEGY and aux[i, AUX_COINC] > 0.0:
                     for k in range(ntrk[i]):
                         dd2 = 0.0
                         for c in range(n):
@@ -1085,12 +1074,15 @@ def simulate(
                         stats[i, AS_MAX_U] = un
                         stats[i, AS_T_MAX_U] = tc
                 if kind[i] == KIND_STRATEGY:
-                    if aux[i, 0] > stats[i, AS_MAX_UA]:
-                        stats[i, AS_MAX_UA] = aux[i, 0]
-                    if aux[i, 2] > stats[i, AS_MAX_45]:
-                        stats[i, AS_MAX_45] = aux[i, 2]
+                    if aux[i, AUX_UA] > stats[i, AS_MAX_UA]:
+                        stats[i, AS_MAX_UA] = aux[i, AUX_UA]
+                    if aux[i, AUX_45] > stats[i, AS_MAX_45]:
+                        stats[i, AS_MAX_45] = aux[i, AUX_45]
                     lim = SP[i, SP_MU] - SP[i, SP_MU_G]
-                    if aux[i, 2] > lim * (1.0 + 1e-9) + 1e-12 and stats[i, AS_T_45_EXCEED] < 0.0:
+                    if (
+                        aux[i, AUX_45] > lim * (1.0 + 1e-9) + 1e-12
+                        and stats[i, AS_T_45_EXCEED] < 0.0
+                    ):
                         stats[i, AS_T_45_EXCEED] = tc
 
             # ---- closest approach over the step that ended at tc ----
@@ -1191,10 +1183,10 @@ def simulate(
                             # cannot reach W this step: only the minimum may change
                             if lower > PR[p, PR_D]:
                                 continue
-                            simple = cc == 0.0 or (
-                                (-cp / cc <= 0.0 or -cp / cc >= 1.0)
-                                and not (gs_ < 0.0 and ge_ > 0.0)
-                            )
+                            simple = cc == 0.0
+                            if not simple:
+                                sc = -cp / cc  # the chord's closest point
+                                simple = (sc <= 0.0 or sc >= 1.0) and not (gs_ < 0.0 and ge_ > 0.0)
                             if simple:
                                 if dq < PR[p, PR_D]:
                                     PR[p, PR_D] = dq
@@ -1230,7 +1222,7 @@ def simulate(
                         rec_x[n_rec, i, c] = X[i, c]
                         rec_v[n_rec, i, c] = K1X[i, c]
                         rec_u[n_rec, i, c] = K1V[i, c]
-                    rec_s[n_rec, i, 0] = aux[i, 0]
+                    rec_s[n_rec, i, 0] = aux[i, AUX_UA]
                     rec_s[n_rec, i, 1] = gam[i]
                     q = _desired_cached(i, tc, TRJ, DC)  # every agent's k1 put tc there
                     e2 = (X[i, 0] - q[0]) ** 2 + (X[i, 1] - q[1]) ** 2
@@ -1344,7 +1336,7 @@ def simulate(
                             + (pos[i, 1] - pos[j, 1]) ** 2
                             + (pos[i, 2] - pos[j, 2]) ** 2
                         )
-                        if not (d <= R_i or (held and d < scan_radius[i])):
+                        if not _still_tracked(d, R_i, held, scan_radius[i]):
                             rescan = True
                 if rescan:
                     reach = scan_radius[i] + 2.0 * vstep * H + 1e-9
@@ -1394,7 +1386,7 @@ def simulate(
                 if SP[i, SP_DEADLOCK] > 0.5:
                     z = Xn[i, 2] if n == 3 else 0.0
                     vz = Vn[i, 2] if n == 3 else 0.0
-                    _, _, _, nua, hg, _, _, _ = _strategy(
+                    _, _, _, nua, hg, _, _ = _strategy(
                         i,
                         te,
                         Xn[i, 0],
@@ -1410,7 +1402,6 @@ def simulate(
                         trk_y,
                         gam[i],
                         True,
-                        False,
                     )
                     n_gev, _ = _gamma_switch(i, te, hg, nua, SP, gam, gev, n_gev, row4)
                     gi = gam[i]

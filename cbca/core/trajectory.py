@@ -25,6 +25,27 @@ SPLINE_KNOT = 7  # t, p(3), q(3)
 
 
 @jit(_nrt=False)
+def _add_term(row, base, c, s, p0, p1, p2, v0, v1, v2, a0, a1, a2):
+    """x_d, xd_d, xdd_d plus the harmonic term at ``base`` whose angle w t has cosine c and
+    sine s: a cos + b sin and its two derivatives."""
+    w = row[base]
+    c0 = row[base + 1] * c + row[base + 4] * s
+    c1 = row[base + 2] * c + row[base + 5] * s
+    c2 = row[base + 3] * c + row[base + 6] * s
+    return (
+        p0 + c0,
+        p1 + c1,
+        p2 + c2,
+        v0 + w * (-row[base + 1] * s + row[base + 4] * c),
+        v1 + w * (-row[base + 2] * s + row[base + 5] * c),
+        v2 + w * (-row[base + 3] * s + row[base + 6] * c),
+        a0 - w * w * c0,
+        a1 - w * w * c1,
+        a2 - w * w * c2,
+    )
+
+
+@jit(_nrt=False)
 def desired3(row, t):
     """x_d, xdot_d, xddot_d at time t as nine scalars (3 components each; unused ones 0)."""
     kind = int(row[0])
@@ -42,20 +63,9 @@ def desired3(row, t):
         for k in range(K):
             base = HARMONIC_HEAD + HARMONIC_TERM * k
             w = row[base]
-            cw = math.cos(w * t)
-            sw = math.sin(w * t)
-            c0 = row[base + 1] * cw + row[base + 4] * sw
-            c1 = row[base + 2] * cw + row[base + 5] * sw
-            c2 = row[base + 3] * cw + row[base + 6] * sw
-            p0 += c0
-            p1 += c1
-            p2 += c2
-            v0 += w * (-row[base + 1] * sw + row[base + 4] * cw)
-            v1 += w * (-row[base + 2] * sw + row[base + 5] * cw)
-            v2 += w * (-row[base + 3] * sw + row[base + 6] * cw)
-            a0 -= w * w * c0
-            a1 -= w * w * c1
-            a2 -= w * w * c2
+            p0, p1, p2, v0, v1, v2, a0, a1, a2 = _add_term(
+                row, base, math.cos(w * t), math.sin(w * t), p0, p1, p2, v0, v1, v2, a0, a1, a2
+            )
         return p0, p1, p2, v0, v1, v2, a0, a1, a2
     # Hermite spline
     M = int(row[1])
@@ -168,36 +178,12 @@ def desired3_pair(row, t_mid, t_end, rot, trig, exact, out):
         sd = rot[4 * k + 1]
         cm = ce * cd + se * sd  # cos(w t_end - w hh)
         sm = se * cd - ce * sd  # sin(w t_end - w hh)
-        A0 = row[base + 1]
-        A1 = row[base + 2]
-        A2 = row[base + 3]
-        B0 = row[base + 4]
-        B1 = row[base + 5]
-        B2 = row[base + 6]
-        c0 = A0 * ce + B0 * se
-        c1 = A1 * ce + B1 * se
-        c2 = A2 * ce + B2 * se
-        e0 += c0
-        e1 += c1
-        e2 += c2
-        ev0 += w * (-A0 * se + B0 * ce)
-        ev1 += w * (-A1 * se + B1 * ce)
-        ev2 += w * (-A2 * se + B2 * ce)
-        ea0 -= w * w * c0
-        ea1 -= w * w * c1
-        ea2 -= w * w * c2
-        c0 = A0 * cm + B0 * sm
-        c1 = A1 * cm + B1 * sm
-        c2 = A2 * cm + B2 * sm
-        m0 += c0
-        m1 += c1
-        m2 += c2
-        mv0 += w * (-A0 * sm + B0 * cm)
-        mv1 += w * (-A1 * sm + B1 * cm)
-        mv2 += w * (-A2 * sm + B2 * cm)
-        ma0 -= w * w * c0
-        ma1 -= w * w * c1
-        ma2 -= w * w * c2
+        e0, e1, e2, ev0, ev1, ev2, ea0, ea1, ea2 = _add_term(
+            row, base, ce, se, e0, e1, e2, ev0, ev1, ev2, ea0, ea1, ea2
+        )
+        m0, m1, m2, mv0, mv1, mv2, ma0, ma1, ma2 = _add_term(
+            row, base, cm, sm, m0, m1, m2, mv0, mv1, mv2, ma0, ma1, ma2
+        )
     out[0] = m0
     out[1] = m1
     out[2] = m2
