@@ -8,7 +8,8 @@ set-up (validation, packing, the theorem's conditions). Against the ceiling it k
 the ceiling keeps, the report's outputs (as sweeps and batches do: the state recorded only
 at the start and the end); the rate with the state recorded at 100 Hz, as `cbca run` does
 for its recordings, is printed too. JIT compilation or cache loading happens before timing;
-each figure is the best of several repetitions.
+each figure is the best of several repetitions, taken in turns (core, recorded core,
+ceiling, core, ...) so that a noisy spell of the machine does not fall on one of them only.
 
     python benchmarks/bench_core.py           # the figures
     python benchmarks/bench_core.py --quick   # smoke run (CI), no claims
@@ -35,14 +36,16 @@ from cbca.api.examples import DURATION_461, example_461  # noqa: E402
 DT = 1e-3
 
 
-def best_of(fn, repeat):
-    best = float("inf")
-    out = None
+def best_in_turns(fns, repeat):
+    """Each function's best wall time over ``repeat`` rounds of calling them in turn."""
+    best = [float("inf")] * len(fns)
+    outs = [None] * len(fns)
     for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
+        for k, fn in enumerate(fns):
+            t = time.perf_counter()
+            outs[k] = fn()
+            best[k] = min(best[k], time.perf_counter() - t)
+    return best, outs
 
 
 def main() -> None:
@@ -51,20 +54,26 @@ def main() -> None:
     )
     ap.add_argument("--quick", action="store_true", help="short smoke run for CI")
     ap.add_argument("--sampling", default="chapter", choices=["chapter", "corrected"])
+    ap.add_argument("--repeat", type=int, default=7, help="rounds (best of; default 7)")
     args = ap.parse_args()
     T = 5.0 if args.quick else DURATION_461
     naive_T = 0.5 if args.quick else 5.0
-    repeat = 1 if args.quick else 5
+    repeat = 1 if args.quick else args.repeat
     steps = int(round(T / DT))
 
     simulate(example_461(args.sampling), 0.1, DT)  # compile / load the cache
     ceiling_461(10, DT)
-    t_core, res = best_of(
-        lambda: simulate(example_461(args.sampling), T, DT, record_every=steps), repeat
+    (t_core, t_rec, t_ceil), (res, _, ceil) = best_in_turns(
+        [
+            lambda: simulate(example_461(args.sampling), T, DT, record_every=steps),
+            lambda: simulate(example_461(args.sampling), T, DT, record_every=10),
+            lambda: ceiling_461(steps, DT),
+        ],
+        repeat,
     )
-    t_rec, _ = best_of(lambda: simulate(example_461(args.sampling), T, DT, record_every=10), repeat)
-    t_ceil, ceil = best_of(lambda: ceiling_461(steps, DT), repeat)
-    t_naive, _ = best_of(lambda: naive_simulate(example_461(args.sampling), naive_T, DT), 1)
+    (t_naive,), _ = best_in_turns(
+        [lambda: naive_simulate(example_461(args.sampling), naive_T, DT)], 1
+    )
     rate = {
         "cbca core (numba, through the API)": steps / t_core,
         "  the same, state recorded at 100 Hz": steps / t_rec,

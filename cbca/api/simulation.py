@@ -222,11 +222,14 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
     if n_steps < 1 or abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise ValueError(f"duration ({duration}) must be a whole number of steps dt ({dt})")
     kernels, sampling, core, NB, NL = _load_core()
+    from cbca.behaviours.entry import entry_of
+
     N = len(agents)
     names = tuple(a.name for a in agents)
 
     # behaviour kernels: one slot per distinct kernel, in order of first use
     slots: list = []
+    entries: list = []
     kind = np.zeros(N, np.int64)
     beh_slot = np.zeros(N, np.int64)
     rows = []
@@ -242,10 +245,16 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
         if k not in slots:
             if len(slots) == NB:
                 raise ValueError(f"a run can use at most {NB} distinct behaviour kernels")
+            try:
+                entries.append(entry_of(k))
+            except TypeError as exc:
+                raise ValueError(
+                    f"agent {a.name!r}: the kernel of behaviour {a.behaviour.name!r}: {exc}"
+                ) from None
             slots.append(k)
         beh_slot[i] = slots.index(k)
         rows.append(np.asarray(a.behaviour.pack(ctx), dtype=float))
-    behs = tuple(slots + [kernels.idle] * (NB - len(slots)))
+    behs = tuple(entries + [entry_of(kernels.idle)] * (NB - len(slots)))
     BP = np.zeros((N, max(len(r) for r in rows)))
     for i, r in enumerate(rows):
         BP[i, : len(r)] = r

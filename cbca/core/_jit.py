@@ -13,6 +13,7 @@ import warnings
 import numba
 from numba import types
 from numba.core.errors import NumbaExperimentalFeatureWarning
+from numba.extending import intrinsic
 
 # First-class function types are how behaviour kernels and sampling laws reach the core
 # without recompiling it (../shared/TOOLING.md): the feature is stable in practice, so its
@@ -44,12 +45,13 @@ f8_2d = types.float64[:, ::1]
 f8_3d = types.float64[:, :, ::1]
 i8_1d = types.int64[::1]
 
-#: Behaviour kernel: ``kernel(t, i, X, V, desired, params, out)``.
+#: Behaviour kernel, as authors write it: ``kernel(t, i, X, V, desired, params, out)``.
 #: ``X``, ``V`` (N, n) are every agent's positions and velocities at the stage state,
 #: ``desired`` (3n,) is agent i's desired position, velocity and acceleration at t,
 #: ``params`` is agent i's packed float64 parameter row, and the kernel writes agent i's
 #: state derivative into ``out`` (2n,): velocity then acceleration.
 BEHAVIOUR_SIG = types.void(f8, i8, f8_2d, f8_2d, f8_1d, f8_1d, f8_1d)
+#: (The core does not call it through this type but through its ENTRY_SIG entry, below.)
 BEHAVIOUR_T = types.FunctionType(BEHAVIOUR_SIG)
 
 #: Sampling law: ``law(d, observed, params) -> T_k``; ``d`` is min(||x - y||, R) at the
@@ -62,3 +64,22 @@ LAW_T = types.FunctionType(LAW_SIG)
 #: of first-class functions; unused slots hold a no-op).
 N_BEHAVIOUR_SLOTS = 8
 N_LAW_SLOTS = 4
+
+#: How the core calls a behaviour: ``entry(t, i, N, n, n_params, xv, io)`` with raw
+#: pointers (cbca.behaviours.entry makes one per kernel): ``xv`` holds the stage positions
+#: (N, n) then velocities (N, n); ``io`` the kernel's ``desired`` (3n), ``out`` (2n) and
+#: ``params`` (n_params), in that order.
+ENTRY_SIG = types.void(f8, i8, i8, i8, i8, types.CPointer(f8), types.CPointer(f8))
+ENTRY_T = types.FunctionType(ENTRY_SIG)
+
+
+@intrinsic
+def ptr_at(typingctx, ptr, k):
+    """``ptr + k`` for a numba CPointer (a view into a block without slicing it)."""
+    if not isinstance(ptr, types.CPointer) or not isinstance(k, types.Integer):
+        return None
+
+    def codegen(context, builder, sig, args):
+        return builder.gep(args[0], [args[1]])
+
+    return ptr(ptr, k), codegen

@@ -12,7 +12,7 @@ import numpy as np
 from numba import types
 
 from cbca.core._jit import (
-    BEHAVIOUR_T,
+    ENTRY_T,
     LAW_T,
     N_BEHAVIOUR_SLOTS,
     N_LAW_SLOTS,
@@ -38,7 +38,7 @@ f8_4d = types.float64[:, :, :, ::1]
 i8_2d = types.int64[:, ::1]
 
 _SIGNATURE = types.void(
-    types.UniTuple(BEHAVIOUR_T, N_BEHAVIOUR_SLOTS),
+    types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS),
     types.UniTuple(LAW_T, N_LAW_SLOTS),
     i8_1d,  # kind
     i8_1d,  # behaviour slot

@@ -58,7 +58,7 @@ import numpy as np
 from numba import types
 
 from cbca.core._jit import (
-    BEHAVIOUR_T,
+    ENTRY_T,
     LAW_T,
     N_BEHAVIOUR_SLOTS,
     N_LAW_SLOTS,
@@ -655,7 +655,7 @@ _RESULT_T = types.Tuple(
 )
 
 _SIGNATURE = _RESULT_T(
-    types.UniTuple(BEHAVIOUR_T, N_BEHAVIOUR_SLOTS),
+    types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS),
     types.UniTuple(LAW_T, N_LAW_SLOTS),
     i8_1d,  # kind
     i8_1d,  # behaviour slot
@@ -725,8 +725,9 @@ def simulate(
     P = N * (N - 1) // 2
     X = X0.copy()
     V = V0.copy()
-    Xs = np.empty_like(X)
-    Vs = np.empty_like(V)
+    XVs = np.empty((2, N, n))  # stage state: positions, then velocities (behaviour entries)
+    Xs = XVs[0]
+    Vs = XVs[1]
     Xn = np.empty_like(X)
     Vn = np.empty_like(V)
     Qn = np.empty_like(X)  # velocity estimate at the step's end, for the Hermite paths
@@ -745,8 +746,6 @@ def simulate(
     for i in range(N):
         harmonic_rotation(TRJ[i], dt, ROT[i])
     aux = np.zeros((N, 3))  # per strategy agent at k1: ||ua||, (4.5) norm, coincidences
-    des = np.empty(3 * n)
-    out = np.empty(2 * n)
     pos = np.zeros((N, 3))
     y3 = np.zeros(3)
     prevX = np.empty_like(X)
@@ -786,8 +785,21 @@ def simulate(
     # a behaviour kernel gets its agent's parameter row copied into one scratch array,
     # refreshed when the agent changes (a view BP[i] per call would be reference-counted
     # on every call); kernels treat their parameters as read-only
+    # the run-time checks' thresholds: speed limit (squared) and mu - mu_g of (4.5), each
+    # with the same relative 1e-9 and absolute 1e-12 of slack
+    speed_thr2 = np.empty(N)
+    lim45 = np.empty(N)
+    for i in range(N):
+        thr = speed_limit[i] * (1.0 + 1e-9) + 1e-12
+        speed_thr2[i] = thr * thr
+        lim45[i] = (SP[i, SP_MU] - SP[i, SP_MU_G]) * (1.0 + 1e-9) + 1e-12
     n_bp = BP.shape[1]
-    bprow = np.empty(n_bp)
+    io = np.empty(5 * n + n_bp)  # a behaviour entry's desired (3n), out (2n), params
+    des = io[: 3 * n]
+    out = io[3 * n : 5 * n]
+    bprow = io[5 * n :]
+    xvp = XVs.ctypes
+    iop = io.ctypes
     bp_of = -1
     gam = np.zeros(N)
 
@@ -895,6 +907,7 @@ def simulate(
         # (behaviour kernels see every agent's stage state; written stage-major, the
         # agents' independent stages overlap in the processor)
         H = dt
+        hp = 0.0
         for st in range(4):
             ts = tc if st == 0 else (tc + 0.5 * H if st < 3 else t1)
             if st > 0:
@@ -1010,8 +1023,10 @@ def simulate(
                         KX[st, i, 2] = v2
                         KV[st, i, 2] = u2
                 else:
-                    # behaviour kernels are called here, in the top-level function: a
-                    # first-class function called from a non-inlined helper costs ~50 ns more
+                    # behaviour kernels are called here, in the top-level function (from a
+                    # non-inlined helper a first-class call cost ~50 ns more), through their
+                    # pointer entries (cbca.behaviours.entry): the stage state XVs and the
+                    # io row (des, out, bprow) are each one pointer, all in registers
                     yd0, yd1, yd2, yd3, yd4, yd5, yd6, yd7, yd8 = _desired_cached(i, ts, TRJ, DC)
                     des[0] = yd0
                     des[1] = yd1
@@ -1027,7 +1042,7 @@ def simulate(
                         for c in range(n_bp):
                             bprow[c] = BP[i, c]
                         bp_of = i
-                    behs[beh_slot[i]](ts, i, Xs, Vs, des, bprow, out)
+                    behs[beh_slot[i]](ts, i, N, n, n_bp, xvp, iop)
                     KX[st, i, 0] = out[0]
                     KX[st, i, 1] = out[1]
                     KV[st, i, 0] = out[n]
@@ -1056,8 +1071,7 @@ def simulate(
                     sp2 += K1X[i, 2] * K1X[i, 2]
                     u2 += K1V[i, 2] * K1V[i, 2]
                 # square roots only when a maximum or a bound is passed (most steps pass none)
-                thr = speed_limit[i] * (1.0 + 1e-9) + 1e-12
-                if sp2 > stats[i, AS_MAX_SPEED] ** 2 or sp2 > thr * thr:
+                if sp2 > stats[i, AS_MAX_SPEED] ** 2 or sp2 > speed_thr2[i]:
                     sp = math.sqrt(sp2)
                     if sp > stats[i, AS_MAX_SPEED]:
                         stats[i, AS_MAX_SPEED] = sp
@@ -1078,11 +1092,7 @@ def simulate(
                         stats[i, AS_MAX_UA] = aux[i, AUX_UA]
                     if aux[i, AUX_45] > stats[i, AS_MAX_45]:
                         stats[i, AS_MAX_45] = aux[i, AUX_45]
-                    lim = SP[i, SP_MU] - SP[i, SP_MU_G]
-                    if (
-                        aux[i, AUX_45] > lim * (1.0 + 1e-9) + 1e-12
-                        and stats[i, AS_T_45_EXCEED] < 0.0
-                    ):
+                    if aux[i, AUX_45] > lim45[i] and stats[i, AS_T_45_EXCEED] < 0.0:
                         stats[i, AS_T_45_EXCEED] = tc
 
             # ---- closest approach over the step that ended at tc ----
@@ -1143,46 +1153,53 @@ def simulate(
                         b_ = cand[m2]
                         p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
                         # What the pair needs for this step, without the full look: a lower
-                        # bound of its distance over the step (it stays within 2 dt * the
-                        # larger end speed of its relative motion of the nearer end), and
-                        # whether closest_approach would find the minimum at an end without
-                        # searching (its own first tests, in the same order).
+                        # bound of its distance over the step, and whether closest_approach
+                        # would find the minimum at an end without searching (its own first
+                        # tests, in the same order). The path stays within 2 dt * its larger
+                        # end speed of the nearer end; that speed is at most sqrt(2) times
+                        # the sum of the two agents' largest speeds so far (the checks above
+                        # keep them), so the bound needs no square root: a step is settled
+                        # when min(d2, d2s) > (threshold + slack)^2.
                         e0 = X[a_, 0] - X[b_, 0]
                         e1 = X[a_, 1] - X[b_, 1]
                         f0 = prevX[a_, 0] - prevX[b_, 0]
                         f1 = prevX[a_, 1] - prevX[b_, 1]
-                        g0 = prevQ[a_, 0] - prevQ[b_, 0]
-                        g1 = prevQ[a_, 1] - prevQ[b_, 1]
-                        h0 = K1X[a_, 0] - K1X[b_, 0]
-                        h1 = K1X[a_, 1] - K1X[b_, 1]
                         d2 = e0 * e0 + e1 * e1
                         d2s = f0 * f0 + f1 * f1
-                        v2 = max(g0 * g0, h0 * h0) + max(g1 * g1, h1 * h1)
-                        c0 = e0 - f0
-                        c1 = e1 - f1
-                        cc = c0 * c0 + c1 * c1
-                        cp = c0 * f0 + c1 * f1
-                        gs_ = f0 * g0 + f1 * g1
-                        ge_ = e0 * h0 + e1 * h1
                         if n == 3:
                             e2 = X[a_, 2] - X[b_, 2]
                             f2 = prevX[a_, 2] - prevX[b_, 2]
-                            g2 = prevQ[a_, 2] - prevQ[b_, 2]
-                            h2 = K1X[a_, 2] - K1X[b_, 2]
                             d2 += e2 * e2
                             d2s += f2 * f2
-                            v2 += max(g2 * g2, h2 * h2)
-                            c2 = e2 - f2
-                            cc += c2 * c2
-                            cp += c2 * f2
-                            gs_ += f2 * g2
-                            ge_ += e2 * h2
-                        dq = math.sqrt(min(d2, d2s))
-                        lower = dq - 2.0 * dt * math.sqrt(v2)
-                        if PR[p, PR_R] <= 0.0 or (PR[p, PR_REG] == 0.0 and lower > PR[p, PR_RBAR]):
+                        m2 = min(d2, d2s)
+                        slack = (2.0 * 1.4142136 * dt) * (
+                            stats[a_, AS_MAX_SPEED] + stats[b_, AS_MAX_SPEED]
+                        )
+                        lr = PR[p, PR_RBAR] + slack
+                        if PR[p, PR_R] <= 0.0 or (PR[p, PR_REG] == 0.0 and m2 > lr * lr):
                             # cannot reach W this step: only the minimum may change
-                            if lower > PR[p, PR_D]:
+                            ld = PR[p, PR_D] + slack
+                            if m2 > ld * ld:
                                 continue
+                            dq = math.sqrt(m2)
+                            g0 = prevQ[a_, 0] - prevQ[b_, 0]
+                            g1 = prevQ[a_, 1] - prevQ[b_, 1]
+                            h0 = K1X[a_, 0] - K1X[b_, 0]
+                            h1 = K1X[a_, 1] - K1X[b_, 1]
+                            c0 = e0 - f0
+                            c1 = e1 - f1
+                            cc = c0 * c0 + c1 * c1
+                            cp = c0 * f0 + c1 * f1
+                            gs_ = f0 * g0 + f1 * g1
+                            ge_ = e0 * h0 + e1 * h1
+                            if n == 3:
+                                g2 = prevQ[a_, 2] - prevQ[b_, 2]
+                                h2 = K1X[a_, 2] - K1X[b_, 2]
+                                c2 = e2 - f2
+                                cc += c2 * c2
+                                cp += c2 * f2
+                                gs_ += f2 * g2
+                                ge_ += e2 * h2
                             simple = cc == 0.0
                             if not simple:
                                 sc = -cp / cc  # the chord's closest point
