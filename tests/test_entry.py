@@ -100,8 +100,9 @@ e = entry_of(pushmod.push)
 out = np.zeros(4)
 X = np.zeros((2, 2))
 _through_entry(e, 0.0, 1, X, X, np.zeros(6), np.zeros(1), out)
-print(json.dumps({{"out": out[0], "hits": sum(e.stats.cache_hits.values()),
-                   "misses": sum(e.stats.cache_misses.values())}}))
+st = e.dispatcher.stats
+print(json.dumps({{"out": out[0], "hits": sum(st.cache_hits.values()),
+                   "misses": sum(st.cache_misses.values())}}))
 """
 
 
@@ -168,3 +169,17 @@ def test_a_kernel_that_is_not_one_is_named_in_the_error(kernel, says):
         ValueError, match=rf"agent 'y': the kernel of behaviour 'badkernel': {says}"
     ):
         simulate([x, y], 1.0, 1e-3)
+
+
+def test_function_refs_pickle_as_their_dispatchers():
+    """A FunctionRef's address is only good in its process: it pickles as its dispatcher
+    and resolves the address again when loaded."""
+    import pickle
+
+    from cbca.api.simulation import _law_ref
+    from cbca.core import sampling
+
+    for ref in (entry_of(kernels.trajectory_kinematic), _law_ref(sampling.continuous_law)):
+        back = pickle.loads(pickle.dumps(ref))
+        assert back.signature() == ref.signature()
+        assert back.__wrapper_address__() == ref.__wrapper_address__()

@@ -131,6 +131,19 @@ def _load_core():
     return kernels, sampling, simulate, N_BEHAVIOUR_SLOTS, N_LAW_SLOTS
 
 
+_LAW_REFS: dict[int, object] = {}
+
+
+def _law_ref(law):
+    """A sampling law as the core takes it (a FunctionRef, made once per law)."""
+    from cbca.core._jit import LAW_SIG, FunctionRef
+
+    ref = _LAW_REFS.get(id(law))
+    if ref is None or ref.dispatcher is not law:
+        ref = _LAW_REFS[id(law)] = FunctionRef(law, LAW_SIG)
+    return ref
+
+
 def _check_agents(agents: list[Agent], duration: float, dt: float) -> int:
     if len(agents) < 2:
         raise ValueError("a run needs at least two agents")
@@ -261,8 +274,8 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
 
     # strategy and law parameters
     law_names = list(sampling.LAWS)
-    laws = tuple(sampling.LAWS[k][0] for k in law_names)
-    laws = laws + (sampling.continuous_law,) * (NL - len(laws))
+    laws = tuple(_law_ref(sampling.LAWS[k][0]) for k in law_names)
+    laws = laws + (_law_ref(sampling.continuous_law),) * (NL - len(laws))
     SP = np.zeros((N, core.N_SP))
     LP = np.zeros((N, sampling.N_LP))
     law_slot = np.zeros(N, np.int64)

@@ -23,7 +23,7 @@ from numba import carray
 from numba.core.caching import NullCache
 from numba.core.registry import CPUDispatcher as Dispatcher
 
-from cbca.core._jit import ENTRY_SIG, OPTIONS, ptr_at
+from cbca.core._jit import ENTRY_SIG, OPTIONS, FunctionRef, ptr_at
 
 #: bumped when the template changes (the index key also holds the template's bytecode)
 _VERSION = 1
@@ -44,7 +44,7 @@ def _entry(t, i, N, n, n_params, xv, io):
     )
 
 
-def entry_of(kernel):
+def entry_of(kernel) -> FunctionRef:
     """The core's entry for ``kernel`` (a numba dispatcher of BEHAVIOUR_SIG), made once."""
     hit = _entries.get(id(kernel))
     if hit is not None and hit[0] is kernel:
@@ -75,5 +75,6 @@ def entry_of(kernel):
             "it does not compile as kernel(t, i, X, V, desired, params, out) of "
             f"cbca.core.BEHAVIOUR_SIG ({first[1] if len(first) > 1 else exc})"
         ) from None
-    _entries[id(kernel)] = (kernel, entry)
-    return entry
+    ref = FunctionRef(entry, ENTRY_SIG)
+    _entries[id(kernel)] = (kernel, ref)
+    return ref

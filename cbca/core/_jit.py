@@ -83,3 +83,33 @@ def ptr_at(typingctx, ptr, k):
         return builder.gep(args[0], [args[1]])
 
     return ptr(ptr, k), codegen
+
+
+class FunctionRef(numba.types.WrapperAddressProtocol):
+    """A jitted function handed to the core as a first-class function, resolved once.
+
+    Passing the dispatcher itself makes numba type it (``inspect.signature``) and look up
+    its address again on every call of the core: ~0.5 ms per run for the core's twelve
+    slots, more than a whole short run. A FunctionRef keeps the dispatcher alive, knows its
+    signature and its C wrapper's address, and pickles as the dispatcher (an address is
+    only good in its own process).
+    """
+
+    def __init__(self, dispatcher, signature):
+        from numba.experimental.function_type import _get_wrapper_address
+
+        self.dispatcher = dispatcher
+        self._sig = signature
+        self._addr = _get_wrapper_address(dispatcher, signature)
+
+    def __wrapper_address__(self):
+        return self._addr
+
+    def signature(self):
+        return self._sig
+
+    def __reduce__(self):
+        return (FunctionRef, (self.dispatcher, self._sig))
+
+    def __repr__(self):
+        return f"FunctionRef({getattr(self.dispatcher, '__name__', self.dispatcher)!r})"

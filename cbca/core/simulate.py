@@ -830,6 +830,8 @@ def simulate(
     # one row per pair (its minimum, r, r_bar and region side by side: a crowd's pair
     # loop touches one cache line per pair, not five arrays)
     PR = np.zeros((P, 5))
+    skip_to = np.full(P, -1, dtype=np.int64)  # a settled pair's last step not looked at
+    skip_v = np.zeros(P)  # the two largest speeds' sum it was settled with
     stats = np.zeros((N, N_AS))
     for i in range(N):
         stats[i, AS_T_SPEED_EXCEED] = -1.0
@@ -1149,9 +1151,12 @@ def simulate(
                                         if dd <= far2:
                                             cand[nc] = b_
                                             nc += 1
-                    for m2 in range(nc):
-                        b_ = cand[m2]
+                    for mc in range(nc):
+                        b_ = cand[mc]
                         p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
+                        vsum = stats[a_, AS_MAX_SPEED] + stats[b_, AS_MAX_SPEED]
+                        if s <= skip_to[p] and vsum == skip_v[p]:
+                            continue  # settled in advance (below), the speeds as then
                         # What the pair needs for this step, without the full look: a lower
                         # bound of its distance over the step, and whether closest_approach
                         # would find the minimum at an end without searching (its own first
@@ -1172,14 +1177,29 @@ def simulate(
                             d2 += e2 * e2
                             d2s += f2 * f2
                         m2 = min(d2, d2s)
-                        slack = (2.0 * 1.4142136 * dt) * (
-                            stats[a_, AS_MAX_SPEED] + stats[b_, AS_MAX_SPEED]
-                        )
+                        slack = (2.0 * 1.4142136 * dt) * vsum
                         lr = PR[p, PR_RBAR] + slack
                         if PR[p, PR_R] <= 0.0 or (PR[p, PR_REG] == 0.0 and m2 > lr * lr):
                             # cannot reach W this step: only the minimum may change
                             ld = PR[p, PR_D] + slack
                             if m2 > ld * ld:
+                                # Settled, and so are the next k steps while neither
+                                # agent's largest speed grows: each step moves the
+                                # nearer-end distance by at most ``slack``, so steps
+                                # s + 1 .. s + k pass this same test while
+                                # (k + 1) slack < sqrt(m2) - threshold. The skipped steps
+                                # would have changed nothing: the numbers are the same.
+                                thr = PR[p, PR_D]
+                                if PR[p, PR_R] > 0.0:
+                                    thr = max(thr, PR[p, PR_RBAR])
+                                if slack > 0.0:
+                                    ahead = (math.sqrt(m2) - thr) * (1.0 - 1e-9) / slack - 2.0
+                                    if ahead >= 1.0:
+                                        skip_to[p] = s + int(min(ahead, float(n_steps)))
+                                        skip_v[p] = vsum
+                                elif slack == 0.0:  # neither agent has moved yet
+                                    skip_to[p] = n_steps
+                                    skip_v[p] = vsum
                                 continue
                             dq = math.sqrt(m2)
                             g0 = prevQ[a_, 0] - prevQ[b_, 0]
