@@ -340,11 +340,14 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
     # First capacities of the event tables: the bound when it is small, else a size that
     # rarely overflows (np.zeros memory is committed only where rows are written, so a
     # large table costs what it holds; an overflow repeats the whole run)
+    # (and gamma switches only of agents with (4.24) on: a 4.8 MB table for none cost
+    # 0.4 ms per run, zeroed by calloc once malloc's mmap threshold has grown)
     n_strat = sum(1 for a in agents if a.runs_strategy)
+    n_gamma = sum(1 for a in agents if a.runs_strategy and a.strategy.deadlock)
     caps = [
         min(int(n_obs_pairs * (duration / T_min + 2)) + 16, 1 << 22),
         min(int(n_strat * (duration / T_min + 2)) + 16, 1 << 20),
-        min(int(n_strat * (n_steps + 1)) + 16, 1 << 20),
+        min(int(n_gamma * (n_steps + 1)) + 16, 1 << 20),
         min(int(N * (N - 1) // 2 * 8) + 16, 1 << 18),
         64,
     ]
