@@ -6,6 +6,11 @@ The obstacle's initial position is drawn uniformly in a 10 m x 10 m box around (
 the vehicle's in a 2 m box around (10, 0) (numpy default_rng(seed)). Each run keeps only
 what a report needs (cbca.api.simulate_batch).
 
+Both sides take the best of several tries, because these machines are noisy: the single-run
+rate is that of 20 of the batch's initial positions, each run alone on one thread (best of 3
+per position; their dynamics differ, so one position's best would flatter the baseline), and
+each batch is timed ``--repeat`` times, 1 and 2 threads in turns.
+
     python benchmarks/bench_batch.py            # 1000 runs (a few minutes)
     python benchmarks/bench_batch.py --runs 200
     python benchmarks/bench_batch.py --quick    # smoke run (CI), no claims
@@ -42,6 +47,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--quick", action="store_true", help="smoke run for CI")
+    ap.add_argument("--repeat", type=int, default=3, help="timings of each batch (best of)")
     args = ap.parse_args()
     runs = 4 if args.quick else args.runs
     T = 2.0 if args.quick else DURATION_461
@@ -49,25 +55,35 @@ def main() -> None:
     pos = positions(runs, args.seed)
     simulate_batch(agents, pos[:2], duration=0.01, dt=DT)  # compile / load the cache
 
-    # a single run's rate through the same kernel (one thread, one run; best of 5)
+    # a single run's rate through the same kernel: one thread, one run at a time, over a
+    # sample of the batch's positions (best of 3 each)
     numba.set_num_threads(1)
-    single = float("inf")
-    for k in range(1 if args.quick else 5):
-        t = time.perf_counter()
-        simulate_batch(agents, pos[k : k + 1], duration=T, dt=DT)
-        single = min(single, time.perf_counter() - t)
+    sample = 1 if args.quick else min(20, runs)
+    single_total = 0.0
+    for k in range(sample):
+        best = float("inf")
+        for _ in range(1 if args.quick else 3):
+            t = time.perf_counter()
+            simulate_batch(agents, pos[k : k + 1], duration=T, dt=DT)
+            best = min(best, time.perf_counter() - t)
+        single_total += best
+    single = single_total / sample
     walls = {}
     results = {}
-    for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
-        numba.set_num_threads(threads)
-        t = time.perf_counter()
-        results[threads] = simulate_batch(agents, pos, duration=T, dt=DT)
-        walls[threads] = time.perf_counter() - t
+    for _ in range(1 if args.quick else args.repeat):
+        for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(threads)
+            t = time.perf_counter()
+            results[threads] = simulate_batch(agents, pos, duration=T, dt=DT)
+            walls[threads] = min(walls.get(threads, float("inf")), time.perf_counter() - t)
     same = all(np.array_equal(results[1].min_distance, r.min_distance) for r in results.values())
     steps = runs * int(round(T / DT))
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"cores: {os.cpu_count()}, runs: {runs} x {T:g} s of 4.6.1 at dt = {DT:g} s")
-    print(f"single run: {single:.3f} s ({int(T / DT) / single:,.0f} pair-steps/s)")
+    print(
+        f"single run (mean of {sample} positions, each alone): {single:.3f} s "
+        f"({int(T / DT) / single:,.0f} pair-steps/s)"
+    )
     for k, w in walls.items():
         per_core = steps / w / k
         print(

@@ -220,6 +220,15 @@ def _desired_pair(i, t_mid, t_end, TRJ, DC, ROT, TRIG, exact):
 
 
 @jit(_nrt=False)
+def _desired_pairs(N, t_mid, t_end, TRJ, DC, ROT, TRIG, exact):
+    """:func:`_desired_pair` for every agent (one call per step)."""
+    for i in range(N):
+        desired3_pair(TRJ[i], t_mid, t_end, ROT[i], TRIG[i], exact, DC[i])
+        DC[i, 9] = t_mid
+        DC[i, 19] = t_end
+
+
+@jit(_nrt=False)
 def _strategy(i, t, x0, x1, x2, v0, v1, v2, SP, TRJ, DC, ntrk, trk_y, gamma_i, full):
     """Control u of strategy agent i at (t, x, v): (4.3) with (4.4)/(4.24) and (4.7).
 
@@ -931,9 +940,9 @@ def simulate(
                     if n == 3:
                         Xs[i, 2] = X[i, 2]
                         Vs[i, 2] = V[i, 2]
+            if st == 1:
+                _desired_pairs(N, ts, t1, TRJ, DC, ROT, TRIG, s % TRIG_EXACT_EVERY == 0)
             for i in range(N):
-                if st == 1:
-                    _desired_pair(i, ts, t1, TRJ, DC, ROT, TRIG, s % TRIG_EXACT_EVERY == 0)
                 if kind[i] == KIND_STRATEGY:
                     # The law of _strategy, written out here: the step loop is its hot call
                     # site, and a call with ~50 arguments per stage cost more than the law
@@ -1275,14 +1284,7 @@ def simulate(
             break
 
         # ---- pass 1 ends: the RK4 update of everyone with the samples held at tc ----
-        for i in range(N):
-            prevX[i, 0] = X[i, 0]
-            prevX[i, 1] = X[i, 1]
-            prevQ[i, 0] = K1X[i, 0]
-            prevQ[i, 1] = K1X[i, 1]
-            if n == 3:
-                prevX[i, 2] = X[i, 2]
-                prevQ[i, 2] = K1X[i, 2]
+        # (the state and k1 at tc are kept in prevX, prevQ for the next step's pair minima)
         redo = False  # does any observer have a sample instant inside the step?
         for m in range(n_strat):
             if nxt[strat[m]] < t1 - _EPS_T:
@@ -1290,10 +1292,12 @@ def simulate(
                 break
         if not redo:
             # the common step: the update goes straight into the state
-            bad = -1
+            nf = 0.0  # stays 0 unless some component became inf or nan
             for i in range(N):
                 for c in range(3):
                     if c < n:
+                        prevX[i, c] = X[i, c]
+                        prevQ[i, c] = K1X[i, c]
                         xv = X[i, c] + H / 6.0 * (
                             KX[0, i, c] + 2.0 * KX[1, i, c] + 2.0 * KX[2, i, c] + KX[3, i, c]
                         )
@@ -1302,9 +1306,14 @@ def simulate(
                         )
                         X[i, c] = xv
                         V[i, c] = vv
-                        if bad < 0 and xv * 0.0 + vv * 0.0 != 0.0:  # inf or nan
-                            bad = i
+                        nf += xv * 0.0 + vv * 0.0
             s += 1
+            bad = -1
+            if nf != 0.0:
+                for i in range(N):
+                    for c in range(n):
+                        if bad < 0 and X[i, c] * 0.0 + V[i, c] * 0.0 != 0.0:
+                            bad = i
             if bad >= 0:
                 status = STATUS_NONFINITE
                 status_t = s * dt
@@ -1314,6 +1323,8 @@ def simulate(
         for i in range(N):
             for c in range(3):
                 if c < n:
+                    prevX[i, c] = X[i, c]
+                    prevQ[i, c] = K1X[i, c]
                     Xn[i, c] = X[i, c] + H / 6.0 * (
                         KX[0, i, c] + 2.0 * KX[1, i, c] + 2.0 * KX[2, i, c] + KX[3, i, c]
                     )
