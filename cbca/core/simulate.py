@@ -220,6 +220,15 @@ def _desired_pair(i, t_mid, t_end, TRJ, DC, ROT, TRIG, exact):
 
 
 @jit(_nrt=False)
+def _earliest(nxt, strat):
+    """The earliest of the observers' next sample instants (inf without observers)."""
+    t = np.inf
+    for m in range(strat.shape[0]):
+        t = min(t, nxt[strat[m]])
+    return t
+
+
+@jit(_nrt=False)
 def _desired_pairs(N, t_mid, t_end, TRJ, DC, ROT, TRIG, exact):
     """:func:`_desired_pair` for every agent (one call per step)."""
     for i in range(N):
@@ -866,18 +875,14 @@ def simulate(
     status_agent = -1
     n_rec = 0
     next_rec = 0  # the next recorded step (every record_every-th, and the last)
+    nxt_min = _earliest(nxt, strat)  # the earliest next sample instant of all observers
     s = 0
+    stage1_ready = False  # Xs, Vs already hold the state (written by the last update)
     while True:
         tc = s * dt
         t1 = (s + 1) * dt
         # ---- samples due at the step's start, from the state itself (4.8), (4.9) ----
-        due = False
-        for m in range(n_strat):
-            i = strat[m]
-            if nxt[i] <= tc + _EPS_T:
-                due = True
-                break
-        if due:
+        if nxt_min <= tc + _EPS_T:
             for j in range(N):
                 for c in range(n):
                     pos[j, c] = X[j, c]
@@ -913,6 +918,8 @@ def simulate(
                         dt,
                     )
 
+            nxt_min = _earliest(nxt, strat)
+
         # ---- the four RK4 stages of pass 1, stage by stage over all agents ----
         last = False
         # (behaviour kernels see every agent's stage state; written stage-major, the
@@ -931,7 +938,7 @@ def simulate(
                     if n == 3:
                         Xs[i, 2] = X[i, 2] + hp * KX[st - 1, i, 2]
                         Vs[i, 2] = V[i, 2] + hp * KV[st - 1, i, 2]
-            else:
+            elif not stage1_ready:
                 for i in range(N):
                     Xs[i, 0] = X[i, 0]
                     Xs[i, 1] = X[i, 1]
@@ -1285,12 +1292,7 @@ def simulate(
 
         # ---- pass 1 ends: the RK4 update of everyone with the samples held at tc ----
         # (the state and k1 at tc are kept in prevX, prevQ for the next step's pair minima)
-        redo = False  # does any observer have a sample instant inside the step?
-        for m in range(n_strat):
-            if nxt[strat[m]] < t1 - _EPS_T:
-                redo = True
-                break
-        if not redo:
+        if not (nxt_min < t1 - _EPS_T):  # no observer has a sample instant inside the step
             # the common step: the update goes straight into the state
             nf = 0.0  # stays 0 unless some component became inf or nan
             for i in range(N):
@@ -1306,8 +1308,11 @@ def simulate(
                         )
                         X[i, c] = xv
                         V[i, c] = vv
+                        Xs[i, c] = xv  # the next step's first stage state
+                        Vs[i, c] = vv
                         nf += xv * 0.0 + vv * 0.0
             s += 1
+            stage1_ready = True
             bad = -1
             if nf != 0.0:
                 for i in range(N):
@@ -1334,6 +1339,7 @@ def simulate(
                     Qn[i, c] = Vn[i, c] if kind[i] == KIND_STRATEGY else K4X[i, c]
 
         # ---- pass 2: strategy agents with sample instants inside the step, split there ----
+        stage1_ready = False
         vstep = -1.0  # the largest speed at either end of the step, once a redo needs it
         for m in range(n_strat):
             i = strat[m]
@@ -1473,6 +1479,7 @@ def simulate(
                 nf += Xn[i, 2] * 0.0 + Vn[i, 2] * 0.0
             if bad < 0 and nf != 0.0:
                 bad = i
+        nxt_min = _earliest(nxt, strat)  # pass 2 scheduled new instants
         s += 1
         if bad >= 0:
             status = STATUS_NONFINITE
