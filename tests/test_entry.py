@@ -183,3 +183,21 @@ def test_function_refs_pickle_as_their_dispatchers():
         back = pickle.loads(pickle.dumps(ref))
         assert back.signature() == ref.signature()
         assert back.__wrapper_address__() == ref.__wrapper_address__()
+
+
+def test_function_slots_type_as_the_plain_tuple_does():
+    """FunctionRefs and their tuple carry their numba type (typed once, not per call): it
+    must be the type numba itself would give them."""
+    import pickle
+
+    from numba.core.types import WrapperAddressProtocol
+
+    from cbca.core._jit import ENTRY_T, FunctionSlots
+
+    refs = [entry_of(kernels.trajectory_kinematic), entry_of(kernels.idle)]
+    slots = FunctionSlots(refs)
+    assert isinstance(refs[0], WrapperAddressProtocol)
+    assert numba.typeof(refs[0]) == ENTRY_T
+    assert numba.typeof(slots) == numba.typeof(tuple(refs))
+    back = pickle.loads(pickle.dumps(slots))
+    assert type(back) is FunctionSlots and numba.typeof(back) == numba.typeof(slots)

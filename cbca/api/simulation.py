@@ -236,6 +236,7 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
         raise ValueError(f"duration ({duration}) must be a whole number of steps dt ({dt})")
     kernels, sampling, core, NB, NL = _load_core()
     from cbca.behaviours.entry import entry_of
+    from cbca.core._jit import FunctionSlots
 
     N = len(agents)
     names = tuple(a.name for a in agents)
@@ -267,15 +268,15 @@ def pack(agents: list[Agent], duration: float, dt: float, *, guarantees: bool = 
             slots.append(k)
         beh_slot[i] = slots.index(k)
         rows.append(np.asarray(a.behaviour.pack(ctx), dtype=float))
-    behs = tuple(entries + [entry_of(kernels.idle)] * (NB - len(slots)))
+    behs = FunctionSlots(entries + [entry_of(kernels.idle)] * (NB - len(slots)))
     BP = np.zeros((N, max(len(r) for r in rows)))
     for i, r in enumerate(rows):
         BP[i, : len(r)] = r
 
     # strategy and law parameters
     law_names = list(sampling.LAWS)
-    laws = tuple(_law_ref(sampling.LAWS[k][0]) for k in law_names)
-    laws = laws + (_law_ref(sampling.continuous_law),) * (NL - len(laws))
+    laws = [_law_ref(sampling.LAWS[k][0]) for k in law_names]
+    laws = FunctionSlots(laws + [_law_ref(sampling.continuous_law)] * (NL - len(laws)))
     SP = np.zeros((N, core.N_SP))
     LP = np.zeros((N, sampling.N_LP))
     law_slot = np.zeros(N, np.int64)

@@ -13,7 +13,7 @@ import warnings
 import numba
 from numba import types
 from numba.core.errors import NumbaExperimentalFeatureWarning
-from numba.extending import intrinsic
+from numba.extending import intrinsic, typeof_impl
 
 # First-class function types are how behaviour kernels and sampling laws reach the core
 # without recompiling it (../shared/TOOLING.md): the feature is stable in practice, so its
@@ -100,6 +100,7 @@ class FunctionRef(numba.types.WrapperAddressProtocol):
 
         self.dispatcher = dispatcher
         self._sig = signature
+        self._type = types.FunctionType(signature)
         self._addr = _get_wrapper_address(dispatcher, signature)
 
     def __wrapper_address__(self):
@@ -113,3 +114,25 @@ class FunctionRef(numba.types.WrapperAddressProtocol):
 
     def __repr__(self):
         return f"FunctionRef({getattr(self.dispatcher, '__name__', self.dispatcher)!r})"
+
+
+class FunctionSlots(tuple):
+    """The core's tuple of FunctionRefs (one signature), typed once instead of per call."""
+
+    def __new__(cls, refs):
+        self = super().__new__(cls, refs)
+        self._type = types.UniTuple(refs[0]._type, len(refs))
+        return self
+
+    def __reduce__(self):
+        return (FunctionSlots, (tuple(self),))
+
+
+@typeof_impl.register(FunctionRef)
+def _typeof_function_ref(val, c):
+    return val._type
+
+
+@typeof_impl.register(FunctionSlots)
+def _typeof_function_slots(val, c):
+    return val._type
