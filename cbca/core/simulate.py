@@ -28,9 +28,11 @@ Time stepping
 
 Pair minima
     Every pair's minimum distance over the continuous path: a bound from the ends of each
-    step settles most steps (in the step loop); only a step whose minimum may lie inside
-    it, or that may reach W, gets the closest approach of the pair's cubic Hermite path
-    (:func:`_pair_step`). Above ``CELL_MIN_AGENTS`` agents only pairs in the same or
+    step settles most steps (in the step loop), and a settled pair is not looked at again
+    for as many steps as the two agents' largest speeds so far allow (until one of them
+    grows); only a step whose minimum may lie inside it, or that may reach W, gets the
+    closest approach of the pair's cubic Hermite path (:func:`_pair_step`). The minima are
+    those of a closest approach at every step, bit for bit (tests/test_pair_minima.py). Above ``CELL_MIN_AGENTS`` agents only pairs in the same or
     adjacent cells of a grid of the largest scan radius are looked at, and of those only
     the ones that can come within that radius: minima are exact below it, +inf for pairs
     that never come that close.
