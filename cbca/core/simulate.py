@@ -177,7 +177,7 @@ def _cross(ta, da, tb, db, thr):
 @jit(_nrt=False)
 def _desired_cached(i, t, TRJ, DC):
     """desired3 of agent i at t, remembered in DC[i]: two slots (values in columns 0-8 and
-    10-18, their times in 9 and 19), filled by :func:`_desired_pair` with a step's midpoint
+    10-18, their times in 9 and 19), filled by :func:`_desired_pairs` with a step's midpoint
     and end (stages 2 and 3 of RK4 share their time, and a step's last stage is the next
     step's first); a miss is evaluated into the first slot."""
     if DC[i, 19] == t:
@@ -212,16 +212,6 @@ def _desired_cached(i, t, TRJ, DC):
 
 
 @jit(_nrt=False)
-def _desired_pair(i, t_mid, t_end, TRJ, DC, ROT, TRIG, exact):
-    """Agent i's desired states at a whole step's midpoint and end into both slots of DC[i]
-    (:func:`desired3_pair`: harmonic terms turned on from the previous step's end, afresh
-    when ``exact``). Called once per agent and step, in step order."""
-    desired3_pair(TRJ[i], t_mid, t_end, ROT[i], TRIG[i], exact, DC[i])
-    DC[i, 9] = t_mid
-    DC[i, 19] = t_end
-
-
-@jit(_nrt=False)
 def _earliest(nxt, strat):
     """The earliest of the observers' next sample instants (inf without observers)."""
     t = np.inf
@@ -232,7 +222,9 @@ def _earliest(nxt, strat):
 
 @jit(_nrt=False)
 def _desired_pairs(N, t_mid, t_end, TRJ, DC, ROT, TRIG, exact):
-    """:func:`_desired_pair` for every agent (one call per step)."""
+    """Every agent's desired states at a whole step's midpoint and end into both slots of
+    DC[i] (:func:`desired3_pair`: harmonic terms turned on from the previous step's end,
+    afresh when ``exact``). Called once per step, in step order."""
     for i in range(N):
         desired3_pair(TRJ[i], t_mid, t_end, ROT[i], TRIG[i], exact, DC[i])
         DC[i, 9] = t_mid
