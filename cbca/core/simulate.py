@@ -32,10 +32,10 @@ Pair minima
     for as many steps as the two agents' largest speeds so far allow (until one of them
     grows); only a step whose minimum may lie inside it, or that may reach W, gets the
     closest approach of the pair's cubic Hermite path (:func:`_pair_step`). The minima are
-    those of a closest approach at every step, bit for bit (tests/test_pair_minima.py). Above ``CELL_MIN_AGENTS`` agents only pairs in the same or
-    adjacent cells of a grid of the largest scan radius are looked at, and of those only
-    the ones that can come within that radius: minima are exact below it, +inf for pairs
-    that never come that close.
+    those of a closest approach at every step, bit for bit (tests/test_pair_minima.py).
+    Above ``CELL_MIN_AGENTS`` agents only pairs in the same or adjacent cells of a grid of
+    the largest scan radius are looked at, and of those only the ones that can come within
+    that radius: minima are exact below it, +inf for pairs that never come that close.
 
 Observation schedules (one per ordered pair, without O(N^2) work per step)
     An observer *tracks* the agents it has in range, each with its own schedule from the
@@ -794,9 +794,6 @@ def simulate(
         if kind[i] == KIND_STRATEGY:
             strat[m] = i
             m += 1
-    # a behaviour kernel gets its agent's parameter row copied into one scratch array,
-    # refreshed when the agent changes (a view BP[i] per call would be reference-counted
-    # on every call); kernels treat their parameters as read-only
     # the run-time checks' thresholds: speed limit (squared) and mu - mu_g of (4.5), each
     # with the same relative 1e-9 and absolute 1e-12 of slack
     speed_thr2 = np.empty(N)
@@ -805,6 +802,9 @@ def simulate(
         thr = speed_limit[i] * (1.0 + 1e-9) + 1e-12
         speed_thr2[i] = thr * thr
         lim45[i] = (SP[i, SP_MU] - SP[i, SP_MU_G]) * (1.0 + 1e-9) + 1e-12
+    # a behaviour kernel gets its agent's parameter row copied into one scratch array,
+    # refreshed when the agent changes (a view BP[i] per call would be reference-counted
+    # on every call); kernels treat their parameters as read-only
     n_bp = BP.shape[1]
     io = np.empty(5 * n + n_bp)  # a behaviour entry's desired (3n), out (2n), params
     des = io[: 3 * n]
@@ -919,7 +919,6 @@ def simulate(
         # (behaviour kernels see every agent's stage state; written stage-major, the
         # agents' independent stages overlap in the processor)
         H = dt
-        hp = 0.0
         for st in range(4):
             ts = tc if st == 0 else (tc + 0.5 * H if st < 3 else t1)
             if st > 0:
