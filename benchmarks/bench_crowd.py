@@ -2,19 +2,23 @@
 cbca against RVO2/ORCA (`pyrvo`, the `bench` extra: `pip install -e ".[bench]"`).
 
 The ring. N agents at rest on a circle swap to the antipodes. The arc spacing is
-``SPACING`` = 16 m, more than R = 15 m: at the goals no agent has another within R, so
-(4.7) vanishes there and (4.4) brings every agent to its goal (Theorem 4.1). On RVO2's own
-ring (5.03 m, 250 agents on radius 200 m; ``--spacing 5.0265``) agents 5 m apart stay inside
-each other's R = 15 m at their goals and keep pushing, and no cbca agent can arrive (they
-settle 2-3 m off). RVO2 runs on the same points.
+``SPACING`` = 7 m, more than cbca's R = 6.5 m (the crowd design, ``cbca.api.examples.
+crowd_swap``): at the goals no agent has another within R, so (4.7) vanishes there and
+(4.4) brings every agent to its goal (Theorem 4.1). With R = 15 m on RVO2's own ring (5.03
+m) agents 5 m apart stay inside each other's R at their goals and keep pushing, and no cbca
+agent can arrive (they settle 2-3 m off); R = 6.5 m is the smallest R the corrected
+sampling law allows for this vehicle (its C3 needs R >= r_bar + (eta_x + eta_y) F, 6.14 m).
+RVO2 runs on the same points.
 
-cbca: every agent cooperative with the chapter's full law (4.3)-(4.9), (4.24), corrected
-sampling, mu = 20, eta = 2, R = 15 m, r = 3 m (the design of
-`cbca.api.examples.circle_swap_strategy`; today's summed law over the neighbours). RVO2:
+cbca (``--law``): ``guard`` (default) every agent cooperative with the chapter's law
+(4.3)-(4.9), (4.24), corrected sampling, scan sampling and the guard combination of
+docs/multi-agent.md; ``sum`` the same with the chapter's summed (4.7); ``chapter`` the
+summed law with per-pair schedules (cbca before scan sampling). mu = 20, eta = 2, r = 3 m.
+One run uses every core from 200 agents on (``cbca.api.simulate``'s ``threads``). RVO2:
 its Circle example's agent settings (neighbour distance 15 m, 10 neighbours, horizons 10 s,
 radius 1.5 m, max speed 2 m/s), the preferred velocity towards the goal at the max speed
 2 m/s (its example uses 1 m/s) and slowing within 2 m, set from Python every step as its
-example does.
+example does; one thread.
 
 Completion: every agent within ``TOL`` = 1.5 m (one agent radius, RVO2's rule) of its goal
 at the same instant. Time cap: 3 x (2 radius / 2 m/s) + 150 s; a run that has not
@@ -22,17 +26,16 @@ completed by then is reported "not completed" (with its worst distance to a goal
 "frozen" when no agent moves faster than 1 cm/s at the end: a deadlock).
 
 Phases. The dense phase is the interval from the first to the last instant at which some
-agent is within ``2 R`` = 30 m of the centre (all N cross that disc); the sparse phase is
+agent is within ``DENSE`` = 30 m of the centre (all N cross that disc); the sparse phase is
 the rest of the swap up to completion (or the cap). For pyrvo each step is timed and
-assigned to its phase. cbca's `simulate` is one call: its phases are timed by prefix runs
-(a run is deterministic, so a run of duration t repeats the first t seconds of a longer
-one): wall(dense) = wall(0..t_out) - wall(0..t_in), wall(sparse) = the rest. cbca's
-completion time and phase boundaries come from its records (1 s apart; up to ~8 s at N = 1000).
+assigned to its phase. cbca's `simulate` is one call: its progress callback (about four
+times a second: wall time against steps done) gives the wall time at the phase boundaries
+(to ~0.25 s). cbca's completion time and phase boundaries come from its records (1 s apart).
 
     python benchmarks/bench_crowd.py              # N = 10, 20, 50, 100 at dt = 0.01 and 0.1
     python benchmarks/bench_crowd.py --full       # also N = 250 and 1000 (hours with today's core)
     python benchmarks/bench_crowd.py --N 1000 --dt 0.1 --cap 20   # a smoke check of a size
-    python benchmarks/bench_crowd.py --R 7.5 --spacing 8   # a smaller R: half the ring
+    python benchmarks/bench_crowd.py --law chapter --R 15 --spacing 16   # before scan sampling
     python benchmarks/bench_crowd.py --curve      # agent-steps/s over the first 20 s (old table)
     python benchmarks/bench_crowd.py --quick      # smoke run (CI)
 """
@@ -46,12 +49,21 @@ import time
 import numpy as np
 
 from cbca.api import Agent, SetPoint, simulate
-from cbca.api.examples import CIRCLE_R, CIRCLE_SPACING, CIRCLE_SPEED, circle_swap_strategy
+from cbca.api.examples import (
+    CIRCLE_SPACING,
+    CIRCLE_SPEED,
+    CROWD_R,
+    CROWD_SPACING,
+    circle_swap_strategy,
+)
 from cbca.behaviours.builtin import Cooperative
 
-SPACING = 16.0  # m of arc between ring neighbours (> R: a goal is reachable, see above)
+SPACING = CROWD_SPACING  # m of arc between ring neighbours (> R: a goal is reachable)
 TOL = 1.5  # m: arrival tolerance (one agent radius)
-DENSE = 2 * CIRCLE_R  # m: the dense phase is while some agent is within this of the centre
+DENSE = 30.0  # m: the dense phase is while some agent is within this of the centre
+RVO_NEIGHBOUR_DIST = 15.0  # RVO2's Circle example
+#: --law: (observation, combine) of every cbca agent
+LAWS = {"guard": ("scan", "guard"), "sum": ("scan", "sum"), "chapter": ("pair", "sum")}
 
 
 def ring(N: int, spacing: float) -> tuple[np.ndarray, float]:
@@ -64,8 +76,9 @@ def cap_of(rad: float) -> float:
     return 3.0 * 2 * rad / CIRCLE_SPEED + 150.0
 
 
-def agents_of(X: np.ndarray, R: float = CIRCLE_R) -> list[Agent]:
-    s = circle_swap_strategy().with_(R=R)
+def agents_of(X: np.ndarray, R: float = CROWD_R, law: str = "guard") -> list[Agent]:
+    observation, combine = LAWS[law]
+    s = circle_swap_strategy(R=R, observation=observation, combine=combine)
     return [
         Agent(
             f"a{k}",
@@ -97,18 +110,26 @@ def _steps(t: float, dt: float) -> float:
     return math.ceil(t / dt - 1e-9) * dt
 
 
-def run_cbca(X: np.ndarray, dt: float, cap: float, phases: bool = True, R=CIRCLE_R) -> dict:
-    """The swap to completion (or the cap); the phases' wall times by prefix runs."""
-    agents = agents_of(X, R)
+def run_cbca(X: np.ndarray, dt: float, cap: float, R=CROWD_R, law: str = "guard") -> dict:
+    """The swap to completion (or the cap); the phases' wall times from the progress
+    callback (wall time against the fraction of steps done)."""
+    agents = agents_of(X, R, law)
     G = -X
     nominal = 2 * np.linalg.norm(X, axis=1).max() / CIRCLE_SPEED
     out: dict = {}
     for T in dict.fromkeys((min(cap, 2.0 * nominal + 100.0), cap)):
         # records 1 s apart, sparser for big runs (at most ~1e6 agent-records, ~70 MB)
         rec = max(1, int(round(max(1.0, T * len(X) / 1e6) / dt)))
+        marks: list[tuple[float, float]] = [(0.0, 0.0)]
         t0 = time.perf_counter()
-        res = simulate(agents, _steps(T, dt), dt, record_every=rec)
-        out["wall_explore"] = time.perf_counter() - t0
+        res = simulate(
+            agents,
+            _steps(T, dt),
+            dt,
+            record_every=rec,
+            progress=lambda f, m=marks, t0=t0: m.append((f, time.perf_counter() - t0)),
+        )
+        wall = time.perf_counter() - t0
         err = np.linalg.norm(res.positions[:, :, :2] - G[None], axis=2).max(axis=1)
         done = np.nonzero(err <= TOL)[0]
         if len(done):
@@ -128,24 +149,19 @@ def run_cbca(X: np.ndarray, dt: float, cap: float, phases: bool = True, R=CIRCLE
     n_all = int(round(t_end / dt))
     n_dense = int(round((out["t_out"] - out["t_in"]) / dt)) if len(near) else 0
     out.update(steps_dense=n_dense, steps_sparse=n_all - n_dense)
-    if not phases:
-        out["wall"] = out["wall_explore"]
-        return out
+    # the wall time at simulated time t, from the progress marks (the run went on to T)
+    f = np.array([m[0] for m in marks] + [1.0])
+    w = np.array([m[1] for m in marks] + [wall])
 
-    def wall(t: float) -> float:
-        if t <= 0:
-            return 0.0
-        t0 = time.perf_counter()
-        simulate(agents, _steps(t, dt), dt, record_every=int(round(t / dt)) + 1)
-        return time.perf_counter() - t0
+    def wall_at(t: float) -> float:
+        return float(np.interp(t / _steps(T, dt), f, w))
 
-    w_end = wall(t_end)
+    w_end = wall_at(t_end)
     if out["t_in"] is None:
         out.update(wall=w_end, wall_sparse=w_end, wall_dense=0.0)
         return out
-    w_in = wall(out["t_in"])
-    w_out = w_end if out["t_out"] >= t_end else wall(out["t_out"])
-    out.update(wall=w_end, wall_dense=max(0.0, w_out - w_in), wall_sparse=w_in + w_end - w_out)
+    w_in, w_out = wall_at(out["t_in"]), wall_at(out["t_out"])
+    out.update(wall=w_end, wall_dense=w_out - w_in, wall_sparse=w_in + w_end - w_out)
     return out
 
 
@@ -161,7 +177,7 @@ def _nearest(pos: np.ndarray) -> float:
         return float(d.min())
 
 
-def run_rvo(X: np.ndarray, dt: float, cap: float, R: float = CIRCLE_R) -> dict:
+def run_rvo(X: np.ndarray, dt: float, cap: float, R: float = RVO_NEIGHBOUR_DIST) -> dict:
     """pyrvo on the same ring; every step timed and assigned to its phase."""
     import pyrvo
 
@@ -259,9 +275,10 @@ HEADER = (
 )
 
 
-def swaps(Ns, dts, spacing, cap, have_rvo: bool, phases: bool, R: float = CIRCLE_R) -> None:
+def swaps(Ns, dts, spacing, cap, have_rvo: bool, R: float = CROWD_R, law: str = "guard") -> None:
     print(
-        f"circle swap to completion: R = {R:g} m, ring spacing {spacing:g} m, arrival within {TOL} m of "
+        f"circle swap to completion: cbca law {law!r}, R = {R:g} m, ring spacing {spacing:g} m, "
+        f"arrival within {TOL} m of "
         f"every goal, dense phase = some agent within {DENSE:g} m of the centre; "
         f"cbca min distance against r = 3 m, RVO2's against 2 radii = 3 m"
     )
@@ -271,7 +288,7 @@ def swaps(Ns, dts, spacing, cap, have_rvo: bool, phases: bool, R: float = CIRCLE
         for N in Ns:
             X, rad = ring(N, spacing)
             c = cap if cap is not None else cap_of(rad)
-            print(report("cbca", N, dt, run_cbca(X, dt, c, phases, R)), flush=True)
+            print(report("cbca", N, dt, run_cbca(X, dt, c, R, law)), flush=True)
             if have_rvo:
                 print(report("pyrvo", N, dt, run_rvo(X, dt, c, R)), flush=True)
 
@@ -285,7 +302,7 @@ def curve(horizon: float, repeat: int, have_rvo: bool) -> None:
     print(f"{'N':>6}{'cbca':>14}{'pyrvo':>14}{'cbca/pyrvo':>12}{'cbca us/agent-step':>20}")
     for N in (10, 25, 50, 100, 250, 500, 1000):
         X, _ = ring(N, CIRCLE_SPACING)
-        agents = agents_of(X)
+        agents = agents_of(X, 15.0, "chapter")
         steps = N * int(round(horizon / dt))
         wc = float("inf")
         for _ in range(repeat):
@@ -309,11 +326,9 @@ def main() -> None:
     ap.add_argument("--dt", type=float, nargs="+", default=[0.01, 0.1])
     ap.add_argument("--full", action="store_true", help="also N = 250 and 1000")
     ap.add_argument("--spacing", type=float, default=SPACING, help="ring arc spacing (m)")
-    ap.add_argument(
-        "--R", type=float, default=CIRCLE_R, help="detection radius (and RVO2's neighbour distance)"
-    )
+    ap.add_argument("--R", type=float, default=CROWD_R, help="cbca's detection radius (m)")
+    ap.add_argument("--law", choices=tuple(LAWS), default="guard", help="cbca's combination")
     ap.add_argument("--cap", type=float, help="time cap (s); default 3 x 2 radius/speed + 150")
-    ap.add_argument("--no-phases", action="store_true", help="cbca: no prefix runs")
     ap.add_argument("--curve", action="store_true", help="the first-20-s cost curve instead")
     ap.add_argument("--horizon", type=float, default=20.0, help="--curve: simulated seconds")
     ap.add_argument("--repeat", type=int, default=3, help="--curve: best of this many")
@@ -326,16 +341,17 @@ def main() -> None:
     except ImportError:
         have_rvo = False
         print("pyrvo not installed (pip install -e '.[bench]'): cbca only")
-    simulate(agents_of(ring(2, 40.0)[0]), 0.02, 0.01)  # compile / load the cache
+    for law in LAWS:
+        simulate(agents_of(ring(2, 40.0)[0], law=law), 0.02, 0.01)  # compile / load the cache
     if args.quick:
-        swaps([10], [0.1], args.spacing, 10.0, have_rvo, phases=True)
+        swaps([10], [0.1], args.spacing, 10.0, have_rvo, args.R, args.law)
         print("(quick mode: smoke run, not a measurement; no swap completes in 10 s)")
         return
     if args.curve:
         curve(args.horizon, max(1, args.repeat), have_rvo)
         return
     Ns = args.N or ([10, 20, 50, 100, 250, 1000] if args.full else [10, 20, 50, 100])
-    swaps(Ns, args.dt, args.spacing, args.cap, have_rvo, not args.no_phases, args.R)
+    swaps(Ns, args.dt, args.spacing, args.cap, have_rvo, args.R, args.law)
 
 
 if __name__ == "__main__":

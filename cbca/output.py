@@ -321,9 +321,37 @@ def explain_outcome(o) -> list[tuple[str, str]]:
         elif not speed:
             lines.append(("broken", safe(b["message"])))
     lines += [("design", t) for t in design_lines(r.get("design_notes", []))]
+    lines += crowd_lines(r)
     if not r["guaranteed"]:
         lines += [("warning", t) for t in warning_lines(o.warnings)]
     return lines
+
+
+def crowd_lines(report: dict) -> list[tuple[str, str]]:
+    """Scan-sampling crowds: how many pairs each reason covers, and where the run-time
+    certificate first failed (docs/multi-agent.md, section 4)."""
+    c = report.get("crowd")
+    if not c:
+        return []
+    words = {
+        "crowd bound": "guaranteed by the crowd bound",
+        "pair theorem": "guaranteed by their theorem (certificate held)",
+        "certificate failed": "not guaranteed (certificate failed)",
+    }
+    parts = [f"{n} {words.get(k, k)}" for k, n in c["pairs_by_reason"].items()]
+    out = [("pairs", safe("; ".join(parts)))]
+    f = c.get("first_certificate_failure")
+    if f:
+        out.append(
+            (
+                "certif.",
+                safe(
+                    f"first failed at t = {f['time']:.4g} s: {f['observer']} held samples of "
+                    f"{f['peer']} and {f['with']} acting together while that pair could be in W"
+                ),
+            )
+        )
+    return out
 
 
 def needs_explaining(o) -> bool:

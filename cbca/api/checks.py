@@ -150,7 +150,7 @@ def check_agents(agents: list, duration: float, dt: float, sizes: bool = True) -
         On the first problem, worded as the scenario loader words it, after the agent's
         name (``agent 'x': strategy.rho: must be in (0, 1), got 1.2``).
     """
-    from cbca.api.model import BEYOND_R, SAMPLING_LAWS
+    from cbca.api.model import BEYOND_R, COMBINE, OBSERVATION, SAMPLING_LAWS
 
     if len(agents) < 2:
         raise ValueError("agents: must have at least 2 entries, got " + str(len(agents)))
@@ -196,8 +196,43 @@ def check_agents(agents: list, duration: float, dt: float, sizes: bool = True) -
                 f"agent {a.name!r}: strategy.period: missing (required with sampling = "
                 f'"{s.sampling}")'
             )
+        for key, allowed in (("observation", OBSERVATION), ("combine", COMBINE)):
+            if getattr(s, key) not in allowed:
+                raise ValueError(
+                    f"agent {a.name!r}: strategy.{key}: must be one of {', '.join(allowed)}; "
+                    f"got {getattr(s, key)!r}"
+                )
+        k, m = observation_problem(s, dt)
+        if m:
+            raise ValueError(f"agent {a.name!r}: strategy.{k}: {m}")
         problems = _strategy_problems(s, dt, duration, sizes)
         if problems:
             k, m = problems[0]
             raise ValueError(f"agent {a.name!r}: strategy{'.' + k if k else ''}: {m}")
+    models = {a.strategy.observation for a in agents if a.runs_strategy}
+    if len(models) > 1:
+        raise ValueError(
+            "strategy.observation: every strategy agent of a run must use the same one; got "
+            + " and ".join(sorted(models))
+        )
     return n
+
+
+def observation_problem(s: Any, dt: float) -> tuple[str, str]:
+    """(key, problem) of a strategy's observation model and combination, or ("", "")."""
+    if s.combine == "guard" and s.observation != "scan":
+        return "combine", 'combine = "guard" needs observation = "scan" (one age per sweep)'
+    if s.observation != "scan":
+        return "", ""
+    if s.beyond_R != "unobserved":
+        return "beyond_R", 'observation = "scan" holds nothing beyond R: use "unobserved"'
+    shortest = s.period if s.sampling == "fixed" else s.T0
+    if shortest is not None and s.sampling != "continuous" and dt > shortest * (1 + 1e-12):
+        what = "period" if s.sampling == "fixed" else "T0"
+        return (
+            "observation",
+            f'observation = "scan" puts sweeps on the integration grid, which needs dt <= '
+            f"{what} ({dt:g} s > {shortest:g} s): a one-step hold would be longer than the law "
+            "allows",
+        )
+    return "", ""

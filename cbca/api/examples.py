@@ -96,7 +96,20 @@ CIRCLE_R = 15.0
 CIRCLE_r = 3.0
 
 
-def circle_swap_strategy(sampling: str = "corrected") -> Strategy:
+#: The crowd design (docs/multi-agent.md): the circle swap's vehicle with R = 6.5 m on a
+#: ring of 7 m spacing, so that at the goals nobody is within anybody's R and a goal is
+#: reachable (with R = 15 m on the 5.03 m ring, neighbours keep pushing at the goals).
+CROWD_R = 6.5
+CROWD_SPACING = 7.0
+
+
+def circle_swap_strategy(
+    sampling: str = "corrected",
+    *,
+    R: float = CIRCLE_R,
+    observation: str = "pair",
+    combine: str = "sum",
+) -> Strategy:
     """The cooperative design every agent of the circle swap uses (theta from (4.21))."""
     from cbca.design.optimum import min_theta
 
@@ -106,7 +119,7 @@ def circle_swap_strategy(sampling: str = "corrected") -> Strategy:
     return Strategy(
         mu=mu,
         eta_x=eta,
-        R=CIRCLE_R,
+        R=R,
         T0=T0,
         rho=rho,
         eta_y=eta,
@@ -118,17 +131,28 @@ def circle_swap_strategy(sampling: str = "corrected") -> Strategy:
         deadlock=True,
         epsilon=0.8,
         sigma=2.0,
+        observation=observation,
+        combine=combine,
     )
 
 
-def circle_radius(N: int) -> float:
-    return N * CIRCLE_SPACING / (2 * math.pi)
+def circle_radius(N: int, spacing: float = CIRCLE_SPACING) -> float:
+    return N * spacing / (2 * math.pi)
 
 
-def circle_swap(N: int, sampling: str = "corrected") -> list[Agent]:
-    """N cooperative agents evenly on a circle, each with x_d the antipodal point."""
-    s = circle_swap_strategy(sampling)
-    rad = circle_radius(N)
+def circle_swap(
+    N: int,
+    sampling: str = "corrected",
+    *,
+    R: float = CIRCLE_R,
+    spacing: float = CIRCLE_SPACING,
+    observation: str = "pair",
+    combine: str = "sum",
+) -> list[Agent]:
+    """N cooperative agents evenly on a circle of arc spacing ``spacing``, each with x_d the
+    antipodal point. ``crowd_swap`` is the same with the crowd design."""
+    s = circle_swap_strategy(sampling, R=R, observation=observation, combine=combine)
+    rad = circle_radius(N, spacing)
     agents = []
     for k in range(N):
         a = 2 * math.pi * k / N
@@ -137,3 +161,9 @@ def circle_swap(N: int, sampling: str = "corrected") -> list[Agent]:
             Agent(f"a{k}", p, desired=SetPoint((-p[0], -p[1])), strategy=s, behaviour=Cooperative())
         )
     return agents
+
+
+def crowd_swap(N: int, combine: str = "guard") -> list[Agent]:
+    """The circle swap with the crowd design: R = CROWD_R, ring spacing CROWD_SPACING, scan
+    sampling, and the guard combination (or ``combine = "sum"``, the chapter's sum)."""
+    return circle_swap(N, R=CROWD_R, spacing=CROWD_SPACING, observation="scan", combine=combine)

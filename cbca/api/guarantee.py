@@ -17,7 +17,12 @@ import numpy as np
 
 from cbca.api.model import Agent
 from cbca.api.trajectories import sup_feedforward
-from cbca.design.conditions import Condition, initial_conditions, tracking_conditions
+from cbca.design.conditions import (
+    Condition,
+    crowd_conditions,
+    initial_conditions,
+    tracking_conditions,
+)
 from cbca.design.conditions import chapter_conditions as _chapter_conditions
 from cbca.design.sampling import sampling_conditions
 
@@ -35,6 +40,16 @@ class PairGuarantee:
     chapter: list[Condition] = field(default_factory=list)
     extra: list[Condition] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
+    #: scan sampling, both agents combining by "guard": the crowd bound's K1, K2 with the
+    #: pair's sampling, initial and tracking conditions (docs/multi-agent.md, 4b); else None
+    crowd: list[Condition] | None = None
+    #: scan sampling: the pair theorem covers the pair only while the run-time certificate
+    #: holds (docs/multi-agent.md, 4a); decided after the run
+    needs_certificate: bool = False
+
+    @property
+    def crowd_bound_holds(self) -> bool:
+        return self.crowd is not None and all(c.holds for c in self.crowd) and not self.notes
 
     @property
     def chapter_conditions_hold(self) -> bool:
@@ -176,10 +191,40 @@ def pair_guarantees(
                     f"agent {other.name!r} may move at {bound:g} m/s > eta_y = {s.eta_y:g} "
                     f"assumed by {obs.name!r}"
                 )
-        if N > 2:
+        scan = any(X.runs_strategy and X.strategy.observation == "scan" for X in (A, B))
+        if N > 2 and scan:
+            g.needs_certificate = True
+            g.crowd = _crowd(A, B, d0, duration, n)
+        elif N > 2:
             g.notes.append(
                 f"{N} agents: Theorems 4.2 and 4.3 cover two agents; with more, ua is a "
                 "scaled sum, which the chapter does not analyse"
             )
         out.append(g)
+    return out
+
+
+def _crowd(A: Agent, B: Agent, d0: float, duration: float, n: int) -> list[Condition] | None:
+    """The crowd bound's conditions for a pair of guard agents (docs/multi-agent.md, 4b):
+    K1, K2, the sampling conditions of both (K3), the initial state (K4) and (4.5) for both
+    (Lemma 4.1); None unless both run the strategy with combine = "guard"."""
+    if not (A.runs_strategy and B.runs_strategy):
+        return None
+    s, t = A.strategy, B.strategy
+    if s.combine != "guard" or t.combine != "guard" or not _same_design(s, t):
+        return None
+    out = crowd_conditions(
+        kappa_x=s.kappa, kappa_y=t.kappa, r=s.r, r_bar=s.r_bar, eta_x=s.eta_x, eta_y=s.eta_y
+    )
+    out += initial_conditions(
+        distance=d0,
+        r_bar=s.r_bar,
+        r=s.r,
+        speed_x=A.speed0,
+        eta_x=s.eta_x,
+        speed_y=B.speed0,
+        eta_y=t.eta_x,
+    )
+    out += _tracking(A, duration, n) + _tracking(B, duration, n)
+    out += _sampling(A, d0, True) + _sampling(B, d0, True)
     return out

@@ -12,8 +12,14 @@ from cbca.behaviours.builtin import Vehicle
 from cbca.core.sampling import LAWS as SAMPLING_LAWS  # name -> Law: the registry
 from cbca.design import math as dmath
 
-__all__ = ["BEYOND_R", "SAMPLING_LAWS", "Agent", "Strategy"]
+__all__ = ["BEYOND_R", "COMBINE", "OBSERVATION", "SAMPLING_LAWS", "Agent", "Strategy"]
 BEYOND_R = ("unobserved", "held")
+#: How an agent observes its neighbours: one schedule per neighbour (the chapter's (4.8),
+#: (4.9)) or one sensor sweep of all of them (docs/multi-agent.md, section 5).
+OBSERVATION = ("pair", "scan")
+#: How an agent combines several held samples: the chapter's sum of (4.7), or "guard"
+#: (docs/multi-agent.md, section 3); with one neighbour both are the chapter's law.
+COMBINE = ("sum", "guard")
 
 
 @dataclass(frozen=True)
@@ -48,6 +54,12 @@ class Strategy:
         next sample, the physical reading) or "held" (y(t_k) is held, (4.8) literally).
     deadlock : bool
         Use (4.24) with ``epsilon`` and ``sigma`` (m/s^2).
+    observation : str
+        "pair" (one sampling schedule per neighbour, the chapter's) or "scan" (all
+        neighbours at once, T_k from the nearest; docs/multi-agent.md, section 5).
+    combine : str
+        "sum" (the sum of (4.7) over the held samples, the chapter's reading) or "guard"
+        (docs/multi-agent.md, section 3; needs ``observation = "scan"``).
     """
 
     mu: float
@@ -67,6 +79,8 @@ class Strategy:
     deadlock: bool = False
     epsilon: float = 0.0
     sigma: float = 0.0
+    observation: str = "pair"
+    combine: str = "sum"
 
     @property
     def kappa(self) -> float:

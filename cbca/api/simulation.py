@@ -43,6 +43,12 @@ class PairResult:
     entered_omega: bool
     conditions: list = field(default_factory=list)
     notes: list = field(default_factory=list)
+    #: scan sampling with more than two agents: why the pair is guaranteed or not, in words
+    #: ("crowd bound", "pair theorem 4.3, certificate held", or what failed; "" otherwise)
+    reason: str = ""
+    #: scan sampling: the run-time certificate's first failure for this pair, as
+    #: (time, observer, another neighbour acting on it then), or None (docs/multi-agent.md 4a)
+    certificate_failure: tuple[float, str, str] | None = None
 
 
 @dataclass
@@ -155,6 +161,27 @@ def _load_core() -> _Core:
     from cbca.core._jit import N_BEHAVIOUR_SLOTS, N_LAW_SLOTS
 
     return _Core(kernels, sampling, simulate, layout, N_BEHAVIOUR_SLOTS, N_LAW_SLOTS)
+
+
+#: Scan sampling: first capacity of held samples per observer (grown when a sweep holds
+#: more, and the run repeated), and the number of strategy agents from which a run uses
+#: every core by default (benchmarks/bench_crowd.py measured the crossover).
+_SCAN_K0 = 32
+SCAN_PARALLEL_MIN = 200
+
+
+def _scan_core() -> ModuleType:
+    """cbca.core.scan, imported (compiled or loaded from the cache) on first use only."""
+    from cbca.core import scan
+
+    return scan
+
+
+def _auto_threads(agents: list[Agent]) -> int:
+    import numba
+
+    n_strat = sum(1 for a in agents if a.runs_strategy)
+    return int(numba.config.NUMBA_NUM_THREADS) if n_strat >= SCAN_PARALLEL_MIN else 1
 
 
 _LAW_REFS: dict[int, object] = {}
@@ -318,6 +345,8 @@ def _pack_strategies(agents: list[Agent], dt: float, lc: _Core) -> tuple:
         SP[i, core.SP_DELAY] = s.first_sample
         SP[i, core.SP_HELD] = 1.0 if s.beyond_R == "held" else 0.0
         SP[i, core.SP_R_BAR] = s.r_bar
+        SP[i, core.SP_ETA_Y] = s.eta_y
+        SP[i, core.SP_COMBINE] = 1.0 if s.combine == "guard" else 0.0
         LP[i] = sampling.law_row(
             T0=s.T0,
             rho=s.rho,
@@ -376,6 +405,7 @@ def simulate(
     *,
     record_every: int = 1,
     progress: Callable[[float], object] | None = None,
+    threads: int | None = None,
 ) -> Result:
     """Run the agents for ``duration`` seconds with step ``dt`` (RK4, see cbca.core).
 
@@ -390,6 +420,11 @@ def simulate(
     state of a strategy agent stops being finite (each with the agent and the time).
     Broken assumptions of the theorem do not raise: they are in ``Result.broken`` and make
     the run not guaranteed.
+
+    ``threads``: with scan sampling (``Strategy.observation = "scan"``) a run is parallel
+    over its strategy agents on this many threads (default: all cores from
+    ``SCAN_PARALLEL_MIN`` strategy agents on, else 1); the numbers are bit-identical for any
+    thread count. Runs with per-pair schedules use one thread.
     """
     lc = _load_core()
     core, lay = lc.simulate, lc.layout
@@ -412,12 +447,30 @@ def simulate(
     cols = lay.TABLE_COLS
     rec = lay.Records(rec_t, rec_x, rec_v, rec_u, rec_s)
     control = np.zeros(core.CONTROL_LEN, np.int64)
+    scan = any(a.runs_strategy and a.strategy.observation == "scan" for a in agents)
+    P = N * (N - 1) // 2
+    cert = (np.full(P, -1.0), np.full(P, -1, np.int64), np.full(P, -1, np.int64))
+    sweep_stats = None
+    if scan:
+        core = _scan_core()
+        K = min(max(N - 1, 1), _SCAN_K0)
+        n_threads = threads if threads is not None else _auto_threads(agents)
     while True:
         tables = lay.Tables(*(np.zeros((c, k)) for c, k in zip(caps, cols, strict=True)))
         args = (*pk.core_args, X0, V0, pair_r, pair_rbar, float(dt), int(n_steps))
         args += (int(record_every), rec, tables, control)
-        out = _run_core(core, args, control, n_steps, progress)
-        (status, status_t, status_agent, n_rec, counts, pmin, stats, XF, VF) = out
+        if scan:
+            for a_ in cert:
+                a_.fill(-1)
+            args += (int(K), *cert, int(n_threads))
+            out = _run_core(core, args, control, n_steps, progress, n_threads)
+            (status, status_t, status_agent, n_rec, counts, pmin, stats, XF, VF, sweep_stats) = out
+            if status == lay.STATUS_CAPACITY:
+                K = max(int(status_agent), 2 * K)
+                continue
+        else:
+            out = _run_core(core, args, control, n_steps, progress)
+            (status, status_t, status_agent, n_rec, counts, pmin, stats, XF, VF) = out
         if status != lay.STATUS_OK:
             break
         if all(int(n) <= c for n, c in zip(counts, caps, strict=True)):
@@ -443,6 +496,9 @@ def simulate(
         A, B = names[g.a], names[g.b]
         dmin, tmin = float(pmin[p, 0]), float(pmin[p, 1])
         involved = [x for x in broken if x.agent in (A, B) or (x.kind == "speed")]
+        ok, reason, fail = g.sufficient and not involved, "", None
+        if g.needs_certificate:
+            ok, reason, fail = _crowd_verdict(g, p, cert, names, involved)
         pairs.append(
             PairResult(
                 a=A,
@@ -453,10 +509,12 @@ def simulate(
                 r_bar=g.r_bar,
                 theorem=g.theorem,
                 chapter_conditions_hold=g.chapter_conditions_hold,
-                guaranteed=g.sufficient and not involved,
+                guaranteed=ok,
                 entered_omega=g.r > 0 and dmin < g.r,
-                conditions=g.chapter + g.extra,
+                conditions=g.chapter + g.extra + (g.crowd or []),
                 notes=list(g.notes),
+                reason=reason,
+                certificate_failure=fail,
             )
         )
     return Result(
@@ -539,7 +597,7 @@ _POLL_S = 0.05
 _PROGRESS_S = 0.25
 
 
-def _run_core(core, args, control, n_steps, progress):
+def _run_core(core, args, control, n_steps, progress, threads=1):
     """core.simulate(*args) in a worker thread; waits in short joins so that a
     KeyboardInterrupt reaches this thread, then asks the core to stop (control array),
     waits for it and raises the interrupt again."""
@@ -547,6 +605,10 @@ def _run_core(core, args, control, n_steps, progress):
 
     def work():
         try:
+            if threads > 1:
+                import numba
+
+                numba.set_num_threads(threads)  # (per thread: this worker's parallel loops)
             box["out"] = core.simulate(*args)
         except BaseException as exc:  # noqa: BLE001 (handed to the waiting thread)
             box["exc"] = exc
@@ -569,6 +631,40 @@ def _run_core(core, args, control, n_steps, progress):
     if progress is not None:
         progress(1.0)
     return box["out"]
+
+
+def _crowd_verdict(g, p: int, cert, names, involved) -> tuple[bool, str, tuple | None]:
+    """A scan-sampling pair of a crowd: guaranteed by the crowd bound (conditions checked
+    before the run), or by its pair theorem while the run-time certificate held, or not,
+    with the reason in words (docs/multi-agent.md, section 4)."""
+    t_fail = float(cert[0][p])
+    fail = None
+    if t_fail >= 0.0:
+        fail = (t_fail, names[int(cert[1][p])], names[int(cert[2][p])])
+    if involved:
+        return False, "not guaranteed: " + involved[0].message, fail
+    if g.crowd_bound_holds:
+        return True, "crowd bound (docs/multi-agent.md 4b)", fail
+    pair_ok = g.sufficient
+    if pair_ok and fail is None:
+        return True, f"Theorem {g.theorem}, one neighbour acting whenever in W", None
+    if fail is not None and pair_ok:
+        t, obs, other = fail
+        peer = names[g.b] if obs == names[g.a] else names[g.a]
+        return (
+            False,
+            f"not guaranteed: at t = {t:.4g} s {obs!r} held samples of {peer!r} and {other!r} "
+            f"acting together while ({obs}, {peer}) could be in W",
+            fail,
+        )
+    failed = [c for c in g.chapter + g.extra if not c.holds]
+    if g.crowd is not None:
+        failed = [c for c in g.crowd if not c.holds] or failed
+    if failed:
+        what = f"{failed[0].name.replace('_', '-')} fails ({failed[0].equation})"
+    else:
+        what = g.notes[0] if g.notes else "no theorem covers it"
+    return False, f"not guaranteed: {what}", fail
 
 
 def _raise_for_status(agents, status, status_t, status_agent, lay) -> None:

@@ -18,6 +18,7 @@ from cbca.core._jit import jit
 from cbca.core.avoidance import avoidance_gain
 from cbca.core.layout import (
     SP_EPSILON,
+    SP_ETA_Y,
     SP_H,
     SP_KAPPA,
     SP_KAPPA_A,
@@ -39,12 +40,19 @@ def avoidance(i, x0, x1, x2, SP, ntrk, trk_y):
     Returns (ua0, ua1, ua2, ||ua||, coincidences): (4.7) is undefined at x = y_k, where a
     fixed escape direction mu e_1 is taken and counted.
     """
+    return avoidance_range(i, x0, x1, x2, SP, trk_y, 0, ntrk[i])
+
+
+@jit(_nrt=False)
+def avoidance_range(i, x0, x1, x2, SP, trk_y, k0, k1):
+    """:func:`avoidance` over the held samples k0 .. k1 - 1 of agent i only: with one
+    sample, the chapter's ua of (4.7) for that neighbour alone."""
     mu = SP[i, SP_MU]
     ua0 = 0.0
     ua1 = 0.0
     ua2 = 0.0
     co = 0
-    for k in range(ntrk[i]):
+    for k in range(k0, k1):
         w0 = x0 - trk_y[i, k, 0]
         w1 = x1 - trk_y[i, k, 1]
         w2 = x2 - trk_y[i, k, 2]
@@ -133,3 +141,208 @@ def control(i, tm, gamma_i, v0, v1, v2, SP):
     u1 = w * ud1 + ua1 - kappa * v1
     u2 = w * ud2 + ua2 - kappa * v2
     return u0, u1, u2
+
+
+# ---- several neighbours: the guard combination (docs/multi-agent.md, section 3) ----
+#
+# With at most one held sample an agent runs the chapter's law above, unchanged (this is
+# what keeps every two-agent run bit-identical). With several, "guard" combines them so
+# that opposing neighbours cannot cancel into full tracking: no sample within h, the sum
+# of (4.7) scaled to the largest single push m, and w = 1 - m/mu (max-suppression); one
+# sample within h, the chapter's law with that sample alone (the pair branch); several,
+# a direction of norm mu within pi/2 - phi_q of every one of them, or braking (the cone).
+
+COMBINE_SUM = 0  # the sum of (4.7) over the held samples, scaled to ||ua|| <= mu
+COMBINE_GUARD = 1  # docs/multi-agent.md, section 3
+
+
+@jit(_nrt=False)
+def staleness_sin(d, age, eta_y, r):
+    """sin phi_q: a bound of the sine of the angle between x - y_q(t_k) (the held sample,
+    at distance d) and x - y_q(t) at sample age ``age``, while ||x - y_q(t)|| >= r
+    (docs/multi-agent.md, section 4b). 1 when nothing is known."""
+    a = eta_y * age
+    return min(1.0, a / max(r, d - a))
+
+
+@jit(_nrt=False)
+def _cone2(i, x0, x1, trk_y, k, h, r, eta_y, age, s0, s1):
+    """2D: the unit direction nearest (s0, s1) within pi/2 - phi_q of e_q for every held
+    sample q within h (an intersection of arcs, each at most a half circle: one arc);
+    (0, 0, False) when the arcs do not meet."""
+    first = True
+    lo = 0.0
+    hi = 0.0
+    for q in range(k):
+        w0 = x0 - trk_y[i, q, 0]
+        w1 = x1 - trk_y[i, q, 1]
+        d = math.sqrt(w0 * w0 + w1 * w1)
+        if d > h or d == 0.0:
+            continue
+        a = 0.5 * math.pi - math.asin(staleness_sin(d, age, eta_y, r))
+        th = math.atan2(w1, w0)
+        if first:
+            lo = th - a
+            hi = th + a
+            first = False
+        else:
+            mid = 0.5 * (lo + hi)
+            th = mid + ((th - mid + math.pi) % (2.0 * math.pi) - math.pi)
+            lo = max(lo, th - a)
+            hi = min(hi, th + a)
+            if lo > hi:
+                return 0.0, 0.0, False
+    if first:
+        return 0.0, 0.0, False
+    mid = 0.5 * (lo + hi)
+    ang = mid
+    if s0 != 0.0 or s1 != 0.0:
+        ang = math.atan2(s1, s0)
+        ang = min(hi, max(lo, mid + ((ang - mid + math.pi) % (2.0 * math.pi) - math.pi)))
+    return math.cos(ang), math.sin(ang), True
+
+
+@jit(_nrt=False)
+def _admissible3(i, c0, c1, c2, x0, x1, x2, trk_y, k, h, r, eta_y, age):
+    """Whether the unit direction c is within pi/2 - phi_q of e_q for every held sample q
+    within h: c . e_q >= sin phi_q (cos(pi/2 - phi) = sin phi)."""
+    for q in range(k):
+        w0 = x0 - trk_y[i, q, 0]
+        w1 = x1 - trk_y[i, q, 1]
+        w2 = x2 - trk_y[i, q, 2]
+        d = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+        if d > h or d == 0.0:
+            continue
+        if (c0 * w0 + c1 * w1 + c2 * w2) / d < staleness_sin(d, age, eta_y, r):
+            return False
+    return True
+
+
+@jit(_nrt=False)
+def _cone3(i, x0, x1, x2, trk_y, k, h, r, eta_y, age, s0, s1, s2):
+    """3D: the direction of the summed push, else that of sum_q e_q over the samples
+    within h, whichever is admissible first (:func:`_admissible3`); else (0, 0, 0, False).
+    Admissible, not optimal (docs/multi-agent.md, section 8)."""
+    ns = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    if ns > 0.0:
+        c0, c1, c2 = s0 / ns, s1 / ns, s2 / ns
+        if _admissible3(i, c0, c1, c2, x0, x1, x2, trk_y, k, h, r, eta_y, age):
+            return c0, c1, c2, True
+    e0 = 0.0
+    e1 = 0.0
+    e2 = 0.0
+    for q in range(k):
+        w0 = x0 - trk_y[i, q, 0]
+        w1 = x1 - trk_y[i, q, 1]
+        w2 = x2 - trk_y[i, q, 2]
+        d = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+        if d > h or d == 0.0:
+            continue
+        e0 += w0 / d
+        e1 += w1 / d
+        e2 += w2 / d
+    ne = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    if ne > 0.0:
+        c0, c1, c2 = e0 / ne, e1 / ne, e2 / ne
+        if _admissible3(i, c0, c1, c2, x0, x1, x2, trk_y, k, h, r, eta_y, age):
+            return c0, c1, c2, True
+    return 0.0, 0.0, 0.0, False
+
+
+@jit(_nrt=False)
+def guard(i, age, x0, x1, x2, SP, ntrk, trk_y, n):
+    """ua of the guard combination of agent i's k >= 2 held samples, all taken ``age``
+    seconds ago (docs/multi-agent.md, section 3).
+
+    Returns ``(ua0, ua1, ua2, ||ua||, coincidences, m, n_S, braked)``: m is the suppression
+    level (w = 1 - m/mu; mu in the pair branch and the cone, so w = 0 there), n_S the
+    number of samples within h, braked 1 when the cone was empty (ua = 0, u = -kappa v).
+    """
+    mu = SP[i, SP_MU]
+    h = SP[i, SP_H]
+    k = ntrk[i]
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    m = 0.0
+    co = 0
+    nS = 0
+    jS = -1
+    for q in range(k):
+        w0 = x0 - trk_y[i, q, 0]
+        w1 = x1 - trk_y[i, q, 1]
+        w2 = x2 - trk_y[i, q, 2]
+        d = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+        if d == 0.0:
+            co += 1  # (4.7) undefined at x = y_k: a fixed escape direction
+            s0 += mu
+            m = mu
+            nS += 1
+            jS = q
+            continue
+        sc = avoidance_gain(d, mu, SP[i, SP_r], h, SP[i, SP_R], SP[i, SP_KAPPA_A])
+        s0 += sc * w0
+        s1 += sc * w1
+        s2 += sc * w2
+        m = max(m, min(abs(sc) * d, mu))  # ||ua_q|| of (4.7)
+        if d <= h:
+            nS += 1
+            jS = q
+    if nS == 1:  # the pair branch: the chapter's (4.7) with that sample alone
+        ua0, ua1, ua2, nua, co1 = avoidance_range(i, x0, x1, x2, SP, trk_y, jS, jS + 1)
+        return ua0, ua1, ua2, nua, co1, nua, 1, 0
+    if nS == 0:  # max-suppression: the sum, scaled to the largest single push
+        ns = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        if ns > m:
+            sc = m / ns
+            s0 *= sc
+            s1 *= sc
+            s2 *= sc
+            ns = m
+        return s0, s1, s2, ns, co, m, 0, 0
+    # the cone: a direction away from every neighbour within h, or braking
+    r = SP[i, SP_r]
+    eta_y = SP[i, SP_ETA_Y]
+    if n == 2:
+        c0, c1, ok = _cone2(i, x0, x1, trk_y, k, h, r, eta_y, age, s0, s1)
+        c2 = 0.0
+    else:
+        c0, c1, c2, ok = _cone3(i, x0, x1, x2, trk_y, k, h, r, eta_y, age, s0, s1, s2)
+    if not ok:
+        return 0.0, 0.0, 0.0, 0.0, co, mu, nS, 1
+    return mu * c0, mu * c1, mu * c2, mu, co, mu, nS, 0
+
+
+@jit(_nrt=False, inline="always")
+def terms_combined(i, t, age, x0, x1, x2, SP, TRJ, DC, ntrk, trk_y, none, combine, n):
+    """:func:`terms` with agent i's samples combined by ``combine``; also returns the
+    suppression level m (what (4.24)'s switch tests for activity), n_S and braked.
+
+    With at most one held sample, or ``COMBINE_SUM``, it is :func:`terms` itself. ``none``
+    is an (N,) int64 array of zeros: :func:`terms` with it gives the tracking part alone.
+    """
+    if combine == COMBINE_SUM or ntrk[i] <= 1:
+        tm = terms(i, t, x0, x1, x2, SP, TRJ, DC, ntrk, trk_y)
+        return tm, tm[3], 0, 0
+    tr = terms(i, t, x0, x1, x2, SP, TRJ, DC, none, trk_y)  # ua = 0, w = 1
+    ua0, ua1, ua2, nua, co, m, nS, br = guard(i, age, x0, x1, x2, SP, ntrk, trk_y, n)
+    w = 1.0 - m / SP[i, SP_MU] if m > 0.0 else 1.0  # (4.3) with m for ||ua||
+    tm = (
+        ua0,
+        ua1,
+        ua2,
+        nua,
+        co,
+        w,
+        tr[6],
+        tr[7],
+        tr[8],
+        tr[9],
+        tr[10],
+        tr[11],
+        tr[12],
+        tr[13],
+        tr[14],
+        tr[15],
+    )
+    return tm, m, nS, br

@@ -34,7 +34,9 @@ SP_DEADLOCK = 11  # 1: use (4.24), 0: plain (4.4)
 SP_DELAY = 12  # time of the first sample (s)
 SP_HELD = 13  # 1: a sample beyond R is held; 0: it gives nothing
 SP_R_BAR = 14  # r_bar (m)
-N_SP = 16
+SP_ETA_Y = 15  # eta_y: the speed assumed of every other agent (m/s)
+SP_COMBINE = 16  # how several held samples combine: cbca.core.law.COMBINE_*
+N_SP = 18
 
 # Columns of the per-agent statistics (AS).
 AS_MAX_SPEED = 0
@@ -70,6 +72,7 @@ STATUS_OK = 0
 STATUS_NONFINITE = 1  # the state stopped being finite
 STATUS_INTERRUPTED = 2  # the caller asked the core to stop (control array)
 STATUS_BEHAVIOUR = 3  # a behaviour kernel raised
+STATUS_CAPACITY = 4  # scan sampling: an observer held more samples than its capacity
 
 
 def _record(fields, itemsize):

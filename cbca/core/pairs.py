@@ -97,7 +97,7 @@ def new_pairs(X, pair_r, pair_rbar, cut):
 
 
 @jit(_nrt=False)
-def _build_grid(X, n, cut, pr):
+def build_grid(X, n, cut, pr):
     """Bin the agents into cubic cells of side ``cut`` (a hashed counting sort)."""
     N = X.shape[0]
     Hs = pr.count.shape[0]
@@ -182,7 +182,7 @@ def pair_minima(s, tc, dt, n_steps, cut, X, prevX, K1X, prevQ, stats, pr, tables
     n = X.shape[1]
     far2 = np.inf
     if N > CELL_MIN_AGENTS:
-        _build_grid(X, n, cut, pr)
+        build_grid(X, n, cut, pr)
         far2 = _far_reach(N, n, cut, dt, K1X, prevQ)
     for a_ in range(N):
         # the agents b_ > a_ to look at: all, or those of the neighbouring cells

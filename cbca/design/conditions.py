@@ -461,3 +461,33 @@ def tracking_conditions(*, mu: float, mu_g: float, sup_xdd_plus_kappa_xd: float)
             "<=",
         ),
     ]
+
+
+def crowd_conditions(
+    *, kappa_x: float, kappa_y: float, r: float, r_bar: float, eta_x: float, eta_y: float
+) -> list[Condition]:
+    """K1 and K2 of the crowd bound (docs/multi-agent.md, section 4b): a pair of agents that
+    both combine their neighbours with the guard law, with scan sampling, stays out of
+    Omega whatever their other neighbours do, when (with K3, K4: the sampling and initial
+    conditions of the pair)
+
+    - K1 both have the same damping kappa = mu/eta_x of (4.3);
+    - K2 the margin r_bar - r covers what the pair can close while both brake:
+      r_bar - r >= (eta_x + eta_y)/kappa.
+    """
+    return [
+        Condition.check(
+            "crowd_same_kappa",
+            "crowd bound K1: the same kappa = mu/eta_x for both agents (docs/multi-agent.md 4b)",
+            abs(kappa_x - kappa_y),
+            1e-12 * max(kappa_x, kappa_y),
+            "<=",
+        ),
+        Condition.check(
+            "crowd_margin",
+            "crowd bound K2: r_bar - r >= (eta_x + eta_y)/kappa (docs/multi-agent.md 4b)",
+            r_bar - r,
+            (eta_x + eta_y) / kappa_x,
+            ">=",
+        ),
+    ]

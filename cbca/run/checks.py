@@ -125,7 +125,36 @@ def _pair_entry(p) -> dict:
         "guaranteed": p.guaranteed,
         "entered_omega": p.entered_omega,
         "notes": p.notes,
+        **({"reason": p.reason} if p.reason else {}),
     }
+
+
+def crowd_summary(res) -> dict | None:
+    """Scan-sampling crowds: how many pairs each reason covers, and the first failure of
+    the run-time certificate (None for other runs; docs/multi-agent.md, section 4)."""
+    ps = [p for p in res.pairs if p.reason]
+    if not ps:
+        return None
+    counts: dict[str, int] = {}
+    for p in ps:
+        if p.guaranteed:
+            key = "pair theorem" if p.reason.startswith("Theorem") else "crowd bound"
+        elif p.reason.startswith("not guaranteed: at t ="):
+            key = "certificate failed"
+        else:
+            key = "not guaranteed: " + p.reason.removeprefix("not guaranteed: ").split(" (")[0]
+        counts[key] = counts.get(key, 0) + 1
+    failed = sorted(
+        (p for p in ps if p.certificate_failure), key=lambda p: p.certificate_failure[0]
+    )
+    first = None
+    if failed:
+        p = failed[0]
+        t, obs, other = p.certificate_failure
+        peer = p.b if obs == p.a else p.a
+        first = {"time": _num(t), "pair": f"{p.a}-{p.b}", "observer": obs, "peer": peer,
+                 "with": other, "pair_reason": p.reason}  # fmt: skip
+    return {"pairs_by_reason": counts, "first_certificate_failure": first}
 
 
 def _conditions(res) -> list[dict]:
@@ -159,6 +188,7 @@ def report_entry(scn, res, checks: list[Check], met: bool) -> dict:
         "r": _num(closest.r) if closest else None,
         "margin": _num(closest.min_distance - closest.r) if closest and closest.r > 0 else None,
         "pairs": [_pair_entry(p) for p in res.pairs],
+        **({"crowd": c} if (c := crowd_summary(res)) else {}),
         "sampling": list(res.sampling),
         "observations": n_obs,
         "Tk_min": _num(Tk.min()) if Tk is not None else None,

@@ -234,8 +234,10 @@ def guarantee_warnings(
                     where = np.array([[g.a, g.b]], np.int64)
                     col.add(_DIST[c.name], c.margin, c.value, c.limit, where, c.equation)
     out = _build(col, names, agents)
+    scan = any(a.runs_strategy and a.strategy.observation == "scan" for a in agents)
     if N > 2:
-        out.insert(0, make_warning("more-than-two-agents", names=names, value=N))
+        code = "crowd-certificate" if scan else "more-than-two-agents"
+        out.insert(0, make_warning(code, names=names, value=N))
     return out
 
 

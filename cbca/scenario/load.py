@@ -28,7 +28,14 @@ from typing import Any
 import numpy as np
 
 from cbca.api import Agent, Circle, FigureEight, Line, SetPoint, Strategy, Waypoints
-from cbca.api.checks import duplicate_name, h_problem, period_problem, r_problem, steps_problem
+from cbca.api.checks import (
+    duplicate_name,
+    h_problem,
+    observation_problem,
+    period_problem,
+    r_problem,
+    steps_problem,
+)
 from cbca.behaviours.base import Behaviour, PackContext, ParamError
 from cbca.behaviours.registry import plugin_fault, provider
 from cbca.design import DesignError, optimum
@@ -221,6 +228,7 @@ class _Builder:
         deadlock = self.deadlock(doc)
         for a in drafts:
             self.finish_strategy(a, deadlock)
+        self.observation_models(drafts)
         seed = doc.get("seed")
         self.pack(drafts, dim, seed if isinstance(seed, int) else 0)
         self.start_outside_omega(drafts)
@@ -508,7 +516,26 @@ class _Builder:
             deadlock=on,
             epsilon=deadlock.epsilon if on else 0.0,
             sigma=deadlock.sigma if on else 0.0,
+            observation=s.get("observation", "pair"),
+            combine=s.get("combine", "sum"),
         )
+        key, problem = observation_problem(a.final, 0.0)  # (dt <= T0: checked by steps)
+        if problem:
+            self.err(f"{a.path}.strategy.{key}", problem)
+            a.final = None
+
+    def observation_models(self, drafts: list[_AgentDraft]) -> None:
+        """Every strategy agent of a run observes the same way (one step loop per model)."""
+        seen: dict[str, str] = {}
+        for a in drafts:
+            if a.final is not None and a.final.observation not in seen:
+                seen[a.final.observation] = a.path
+        if len(seen) > 1:
+            (m0, p0), (m1, p1) = list(seen.items())[:2]
+            self.err(
+                f"{p1}.strategy.observation",
+                f"every strategy agent must observe the same way: {m1!r} here, {m0!r} in {p0}",
+            )
 
     def pack(self, drafts: list[_AgentDraft], dim: int | None, seed: int) -> None:
         """``Behaviour.check`` and ``pack`` against the run, as :func:`simulate` calls them."""

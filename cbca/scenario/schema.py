@@ -301,6 +301,22 @@ STRATEGY = Table(
             choices=("unobserved", "held"),
         ),
         Key(
+            "observation",
+            "choice",
+            "pair: one sampling schedule per observed agent (the chapter's (4.8)-(4.9)); scan: "
+            "all agents within R at once, T_k from the nearest (crowds; docs/multi-agent.md)",
+            default="pair",
+            choices=("pair", "scan"),
+        ),
+        Key(
+            "combine",
+            "choice",
+            "how several observed agents combine: sum (the sum of (4.7), scaled to mu) or guard "
+            '(no cancelling into tracking; needs observation = "scan"; docs/multi-agent.md)',
+            default="sum",
+            choices=("sum", "guard"),
+        ),
+        Key(
             "design",
             "choice",
             "given: r and theta from this table; optimal: the unrounded optimum (4.23) of "
@@ -505,6 +521,9 @@ RULES: tuple[tuple[str, str], ...] = (
     ("agents[].strategy", 'design = "optimal" must be feasible'),
     ("agents[].strategy", "r < R"),
     ("agents[].strategy", "h = r_bar (1 + rho eta_y/(eta_x+eta_y)) < R, else (4.6) is undefined"),
+    ("agents[].strategy", 'combine = "guard" only with observation = "scan"'),
+    ("agents[].strategy", 'observation = "scan" only with beyond_R = "unobserved"'),
+    ("agents[].strategy.observation", "every strategy agent of a scenario observes the same way"),
     ("agents[].desired", "vectors have dim numbers; e1, e2 unit and orthogonal"),
     ("deadlock", "epsilon and sigma given when enabled"),
     ("checks", "min_observations <= max_observations"),
@@ -519,7 +538,9 @@ WARNINGS: tuple[str, ...] = (
     "the initial state: ||x(0) - y(0)|| > r_bar, ||xdot(0)|| <= eta_x",
     "(4.4)-(4.5): mu_g <= mu, sup ||xdd_d + kappa xd_d|| <= mu - mu_g",
     "cbca's sampling conditions for the law in use (docs/corrected-sampling.md)",
-    "another agent that may move faster than the eta_y assumed for it; more than two agents",
+    "another agent that may move faster than the eta_y assumed for it; more than two agents "
+    "(with scan sampling: which pairs the crowd bound or the run-time certificate covers, "
+    "docs/multi-agent.md)",
 )
 
 #: Every table of the format, in documentation order.

@@ -254,6 +254,20 @@ _CATALOGUE: dict[str, _Entry] = {
         "though each pair's conditions are still checked and reported.",
         per="scenario",
     ),
+    "crowd-certificate": _Entry(
+        "crowd guarantees decided during the run",
+        "",
+        "{value} agents observing by scan: a pair is guaranteed by the crowd bound, or by its "
+        "theorem while the run-time certificate holds (docs/multi-agent.md)",
+        "With scan sampling a crowd's pairs are covered two ways (docs/multi-agent.md, section "
+        "4). The crowd bound (two agents that both combine by guard, with the same kappa and "
+        "r_bar - r >= (eta_x + eta_y)/kappa, plus the pair's sampling and initial conditions) "
+        "is checked before the run. Otherwise the pair's Theorem 4.2 or 4.3 covers it only "
+        "while neither agent's law mixes in another neighbour when the pair may be in W; the "
+        "core checks that at every step and the summary gives, per pair, the reason or the "
+        "first instant and agents where it stopped holding.",
+        per="scenario",
+    ),
     "no-strategy-agent": _Entry(
         "no agent runs the strategy",
         "",
@@ -507,7 +521,11 @@ def make_warning(
     long = explain(code)
     if where:
         long += f"\n\nConcerns: {where}."
-    if value is not None and limit is not None and code != "more-than-two-agents":
+    if (
+        value is not None
+        and limit is not None
+        and code not in ("more-than-two-agents", "crowd-certificate")
+    ):
         long += f"\nWorst case: value {value!r} {unit}, limit {limit!r} {unit}."
     if detail:
         long += f"\nChecked: {detail}"

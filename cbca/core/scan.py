@@ -1,0 +1,767 @@
+"""The step loop of scan sampling: every observer samples all its neighbours at once.
+
+Scan sampling (docs/multi-agent.md, section 5) is the observation model of crowds: an
+observer takes every agent within R at the same instants (a sensor sweep, (4.8)) and its
+next sweep comes after the T_k of its sampling law (4.9) evaluated at the nearest observed
+distance (R when it saw nobody). One schedule per observer instead of one per ordered
+pair, so an agent-step costs O(k) for k neighbours. The per-pair schedules of the chapter
+stay in cbca.core.simulate.
+
+Sweeps lie on the integration grid: a hold is T_k rounded down to whole steps (at least
+one), never longer than the law allows, which keeps the sampling claim of
+docs/multi-agent.md (section 5); the API refuses dt > T0, where one step would be longer.
+So no step is ever split, and each strategy agent's RK4 step needs only its own state and
+its held samples: the strategy agents of a step are independent of each other and run in
+parallel over agents (``threads`` > 1), each agent's arithmetic the same whatever the
+thread count, so the numbers are bit-identical for any number of threads. Everything
+that writes a shared table (observations, gamma switches, pair minima, records) runs
+serially, in agent order.
+
+How an agent combines its samples is its ``SP_COMBINE`` (cbca.core.law: the chapter's
+sum, or "guard"); with at most one held sample both are the chapter's law. The law,
+RK4, pair minima and what is kept are the same functions as cbca.core.simulate's.
+
+The run-time certificate (docs/multi-agent.md, section 4a): at each step's start, an
+observer whose law does not reduce to the two-agent law with one neighbour (guard: two
+or more held samples within h, widened by what it can move in a step; sum: two or more
+within R) fails the certificate of every pair it forms with those neighbours that may be
+in W during the step. The first such instant per pair, the observer and one of the other
+neighbours are returned (``cert``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+from numba import types
+
+from cbca.core._jit import (
+    ENTRY_T,
+    LAW_T,
+    N_BEHAVIOUR_SLOTS,
+    N_LAW_SLOTS,
+    address,
+    f8,
+    f8_1d,
+    f8_2d,
+    i8,
+    i8_1d,
+    jit,
+    jit_sig,
+)
+from cbca.core.integrate import rk4_stage, rk4_sum, stage_step, stage_time
+from cbca.core.law import (
+    COMBINE_GUARD,
+    control,
+    feedforward_norm,
+    gamma_of,
+    h_gamma,
+    terms_combined,
+)
+from cbca.core.layout import (
+    KIND_STRATEGY,
+    N_TABLES,
+    SP_COMBINE,
+    SP_DEADLOCK,
+    SP_DELAY,
+    SP_ETA_X,
+    SP_H,
+    SP_R,
+    STATUS_BEHAVIOUR,
+    STATUS_CAPACITY,
+    STATUS_INTERRUPTED,
+    STATUS_NONFINITE,
+    STATUS_OK,
+    T_OBS,
+)
+from cbca.core.pairs import CELL_MIN_AGENTS, build_grid, cell_hash, new_pairs, pair_minima
+from cbca.core.record import (
+    AUX_45,
+    AUX_COINC,
+    AUX_UA,
+    log_coincidences,
+    log_gamma,
+    put,
+    record_state,
+    update_stats,
+)
+from cbca.core.simulate import (
+    _AGENTS_T,
+    _RECORDS_T,
+    _TABLES_T,
+    CONTROL_LEN,
+    CTL_STEPS,
+    CTL_STOP,
+    POLL_EVERY,
+    TRIG_EXACT_EVERY,
+    _first_nonfinite,
+    _new_motion,
+    _new_stats,
+    _thresholds,
+)
+from cbca.core.trajectory import desired_cached, desired_pairs
+
+__all__ = ["CONTROL_LEN", "simulate_scan"]
+
+#: Columns of the per-agent sweep statistics (SS).
+SS_KMAX = 0  # the most samples one sweep held
+SS_BRAKE = 1  # RK4 stages at which the guard's cone was empty (braking)
+SS_CONE = 2  # RK4 stages that used the cone (several samples within h)
+SS_SWEEPS = 3  # sweeps taken
+N_SS = 4
+
+
+class Sweeps(NamedTuple):
+    """Every observer's held samples under scan sampling (one sweep schedule each)."""
+
+    ntrk: np.ndarray  # (N,) int64: how many samples observer i holds
+    trk_j: np.ndarray  # (N, K) int64: of whom, in slots 0 .. ntrk[i] - 1
+    trk_y: np.ndarray  # (N, K, 3): the held samples y_k (4.8)
+    t_k: np.ndarray  # (N,): the instant of i's last sweep (all its samples' age origin)
+    nxt: np.ndarray  # (N,) int64: the step of i's next sweep
+    none: np.ndarray  # (N,) int64 zeros: "no samples", for the tracking part of the law
+    XS: np.ndarray  # (4, N, n) the strategy agents' stage positions (behaviour kernels)
+    VS: np.ndarray  # (4, N, n) ... and velocities
+    gnew: np.ndarray  # (N,) gamma decided at a step's start (logged serially)
+    hg: np.ndarray  # (N,) h_gamma then
+    stats: np.ndarray  # (N, N_SS)
+    cand: np.ndarray  # (N,) int64 scratch: one sweep's candidates
+
+
+@jit
+def new_sweeps(N, n, K, SP, kind, dt):
+    """Empty sweeps; each observer's first at the first step at or after its first-sample
+    time."""
+    sw = Sweeps(
+        np.zeros(N, dtype=np.int64),
+        np.full((N, K), -1, dtype=np.int64),
+        np.zeros((N, K, 3)),
+        np.zeros(N),
+        np.full(N, -1, dtype=np.int64),
+        np.zeros(N, dtype=np.int64),
+        np.zeros((4, N, n)),
+        np.zeros((4, N, n)),
+        np.zeros(N),
+        np.zeros(N),
+        np.zeros((N, N_SS)),
+        np.zeros(N, dtype=np.int64),
+    )
+    for i in range(N):
+        if kind[i] == KIND_STRATEGY:
+            sw.nxt[i] = int(math.ceil(SP[i, SP_DELAY] / dt - 1e-9))
+    return sw
+
+
+@jit
+def _sweep_cut(kind, SP):
+    """Side of the cell grid (sweeps and pair minima): the largest R, + 1 m."""
+    cut = 0.0
+    for i in range(kind.shape[0]):
+        if kind[i] == KIND_STRATEGY:
+            cut = max(cut, SP[i, SP_R])
+    return cut + 1.0 if cut > 0.0 else 1e300
+
+
+@jit(_nrt=False)
+def hold_steps(T, dt):
+    """A hold of T seconds on the integration grid: rounded down to whole steps, at least
+    one (T <= 0, "every step", is one)."""
+    if T <= 0.0:
+        return 1
+    return max(1, int(math.floor(T / dt + 1e-9)))
+
+
+@jit(_nrt=False)
+def _candidates(i, X, n, R2, pr, sw, grid):
+    """The agents j != i within sqrt(R2) of agent i at the state X, into sw.cand (in the
+    cell grid's order when ``grid``, else in index order); returns how many."""
+    N = X.shape[0]
+    nc = 0
+    if not grid:
+        for j in range(N):
+            if j == i:
+                continue
+            dd = (X[i, 0] - X[j, 0]) ** 2 + (X[i, 1] - X[j, 1]) ** 2
+            if n == 3:
+                dd += (X[i, 2] - X[j, 2]) ** 2
+            if dd <= R2:
+                sw.cand[nc] = j
+                nc += 1
+        return nc
+    Hs = pr.count.shape[0]
+    zr = 1 if n == 3 else 0
+    for dx in range(-1, 2):
+        for dy in range(-1, 2):
+            for dz in range(-zr, zr + 1):
+                jx = pr.cij[i, 0] + dx
+                jy = pr.cij[i, 1] + dy
+                jz = pr.cij[i, 2] + dz
+                h = cell_hash(jx, jy, jz, Hs)
+                for m2 in range(pr.start[h], pr.start[h + 1]):
+                    j = pr.order[m2]
+                    if j == i or pr.cij[j, 0] != jx or pr.cij[j, 1] != jy or pr.cij[j, 2] != jz:
+                        continue
+                    dd = (X[i, 0] - X[j, 0]) ** 2 + (X[i, 1] - X[j, 1]) ** 2
+                    if n == 3:
+                        dd += (X[i, 2] - X[j, 2]) ** 2
+                    if dd <= R2:
+                        sw.cand[nc] = j
+                        nc += 1
+    return nc
+
+
+@jit(_nrt=False)
+def sweep(i, s, tc, X, n, laws, law_slot, LP, SP, sw, pr, grid, tables, counts, row, dt):
+    """Observer i's sweep at step s (time tc, positions X): it holds every agent within R
+    (4.8) and its next sweep comes after T_k of its law at the nearest distance (4.9),
+    rounded down to whole steps. Logs one observation row (the nearest neighbour, whose
+    distance set T_k, or observed = -1). Returns how many agents were within R (more
+    than the capacity K means: run again with a larger one)."""
+    R_i = SP[i, SP_R]
+    K = sw.trk_j.shape[1]
+    nc = _candidates(i, X, n, R_i * R_i, pr, sw, grid)
+    dn = R_i
+    jn = -1
+    k = 0
+    for m in range(nc):
+        j = sw.cand[m]
+        d2 = 0.0
+        for c in range(n):
+            dd = X[i, c] - X[j, c]
+            d2 += dd * dd
+        d = math.sqrt(d2)
+        if k < K:
+            sw.trk_j[i, k] = j
+            for c in range(3):
+                sw.trk_y[i, k, c] = X[j, c] if c < n else 0.0
+        k += 1
+        if d < dn or jn < 0:
+            if d < dn:
+                dn = d
+            jn = j
+    sw.ntrk[i] = min(k, K)
+    sw.t_k[i] = tc
+    T = laws[law_slot[i]](min(dn, R_i), jn >= 0, LP[i])  # (4.9) at the nearest neighbour
+    steps = hold_steps(T, dt)
+    sw.nxt[i] = s + steps
+    if k > sw.stats[i, SS_KMAX]:
+        sw.stats[i, SS_KMAX] = k
+    sw.stats[i, SS_SWEEPS] += 1
+    row[0] = tc
+    row[1] = i
+    row[2] = jn
+    row[3] = steps * dt  # the hold actually used
+    row[4] = dn
+    row[5] = 1.0 if jn >= 0 else 0.0
+    for c in range(3):
+        row[6 + c] = X[jn, c] if (jn >= 0 and c < n) else 0.0
+    put(tables.obs, counts, T_OBS, row)
+    return k
+
+
+@jit(_nrt=False)
+def _certify(tc, dt, X, n, ag, sw, cert_t, cert_obs, cert_oth, pair_rbar):
+    """The certificate's test at the step's start (module docstring): for each observer
+    holding several samples that may act on it during the step (within h, or R for the
+    summed law, plus what it moves in a step), the pairs with those neighbours that may
+    be in W during the step fail, the first time with the observer and another one."""
+    N = X.shape[0]
+    for i in range(N):
+        k = sw.ntrk[i]
+        if ag.kind[i] != KIND_STRATEGY or k < 2:
+            continue
+        SP = ag.SP
+        guard = int(SP[i, SP_COMBINE]) == COMBINE_GUARD
+        reach = (SP[i, SP_H] if guard else SP[i, SP_R]) + SP[i, SP_ETA_X] * dt * (1.0 + 1e-9)
+        first = -1
+        second = -1
+        for q in range(k):
+            d2 = 0.0
+            for c in range(n):
+                dd = X[i, c] - sw.trk_y[i, q, c]
+                d2 += dd * dd
+            if math.sqrt(d2) <= reach:
+                if first < 0:
+                    first = q
+                elif second < 0:
+                    second = q
+        if second < 0:
+            continue  # at most one sample acts: the two-agent law with it
+        for q in range(k):
+            d2 = 0.0
+            for c in range(n):
+                dd = X[i, c] - sw.trk_y[i, q, c]
+                d2 += dd * dd
+            if math.sqrt(d2) > reach:
+                continue
+            j = sw.trk_j[i, q]
+            a_ = min(i, j)
+            b_ = max(i, j)
+            p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
+            if cert_t[p] >= 0.0 or pair_rbar[p] <= 0.0:
+                continue
+            dij = 0.0
+            for c in range(n):
+                dd = X[i, c] - X[j, c]
+                dij += dd * dd
+            near = pair_rbar[p] + (ag.speed_limit[i] + ag.speed_limit[j]) * dt * (1.0 + 1e-9)
+            if math.sqrt(dij) <= near + 1e-12:
+                cert_t[p] = tc
+                cert_obs[p] = i
+                cert_oth[p] = sw.trk_j[i, second if q == first else first]
+
+
+@jit(_nrt=False)
+def _k1(lo, hi, strat, tc, ag, mo, sw):
+    """Stage 1 of the strategy agents strat[lo:hi] at the step's start: the switch of
+    (4.24) (decided first, as h_gamma does not depend on gamma), what the step keeps, and
+    k1."""
+    n = mo.X.shape[1]
+    for m in range(lo, hi):
+        i = strat[m]
+        x2 = mo.X[i, 2] if n == 3 else 0.0
+        v2 = mo.V[i, 2] if n == 3 else 0.0
+        tm, act, nS, br = terms_combined(
+            i,
+            tc,
+            tc - sw.t_k[i],
+            mo.X[i, 0],
+            mo.X[i, 1],
+            x2,
+            ag.SP,
+            ag.TRJ,
+            mo.DC,
+            sw.ntrk,
+            sw.trk_y,
+            sw.none,
+            int(ag.SP[i, SP_COMBINE]),
+            n,
+        )
+        g = mo.gam[i]
+        if ag.SP[i, SP_DEADLOCK] > 0.5:
+            hg = h_gamma(tm)
+            g = gamma_of(i, hg, act, ag.SP)
+            sw.hg[i] = hg
+        sw.gnew[i] = g
+        mo.aux[i, AUX_UA] = tm[3]
+        mo.aux[i, AUX_45] = feedforward_norm(tm)
+        mo.aux[i, AUX_COINC] = tm[4]
+        if nS >= 2:
+            sw.stats[i, SS_CONE] += 1
+            sw.stats[i, SS_BRAKE] += br
+        u0, u1, u2 = control(i, tm, g, mo.V[i, 0], mo.V[i, 1], v2, ag.SP)
+        for c in range(n):
+            mo.KX[0, i, c] = mo.V[i, c]
+            sw.XS[0, i, c] = mo.X[i, c]
+            sw.VS[0, i, c] = mo.V[i, c]
+        mo.KV[0, i, 0] = u0
+        mo.KV[0, i, 1] = u1
+        if n == 3:
+            mo.KV[0, i, 2] = u2
+
+
+@jit(_nrt=False)
+def _k234(lo, hi, strat, tc, t1, dt, ag, mo, sw):
+    """Stages 2-4 of the strategy agents strat[lo:hi] and their RK4 updates into Xn, Vn (a
+    strategy agent's derivative needs only its own state and its held samples)."""
+    n = mo.X.shape[1]
+    for m in range(lo, hi):
+        i = strat[m]
+        combine = int(ag.SP[i, SP_COMBINE])
+        for st in range(1, 4):
+            hp = stage_step(st, dt)
+            ts = stage_time(st, tc, dt, t1)
+            x0 = rk4_stage(mo.X[i, 0], hp, mo.KX[st - 1, i, 0])
+            x1 = rk4_stage(mo.X[i, 1], hp, mo.KX[st - 1, i, 1])
+            v0 = rk4_stage(mo.V[i, 0], hp, mo.KV[st - 1, i, 0])
+            v1 = rk4_stage(mo.V[i, 1], hp, mo.KV[st - 1, i, 1])
+            x2 = rk4_stage(mo.X[i, 2], hp, mo.KX[st - 1, i, 2]) if n == 3 else 0.0
+            v2 = rk4_stage(mo.V[i, 2], hp, mo.KV[st - 1, i, 2]) if n == 3 else 0.0
+            tm, act, nS, br = terms_combined(
+                i,
+                ts,
+                ts - sw.t_k[i],
+                x0,
+                x1,
+                x2,
+                ag.SP,
+                ag.TRJ,
+                mo.DC,
+                sw.ntrk,
+                sw.trk_y,
+                sw.none,
+                combine,
+                n,
+            )
+            if nS >= 2:
+                sw.stats[i, SS_CONE] += 1
+                sw.stats[i, SS_BRAKE] += br
+            u0, u1, u2 = control(i, tm, mo.gam[i], v0, v1, v2, ag.SP)
+            sw.XS[st, i, 0] = x0
+            sw.XS[st, i, 1] = x1
+            sw.VS[st, i, 0] = v0
+            sw.VS[st, i, 1] = v1
+            mo.KX[st, i, 0] = v0
+            mo.KX[st, i, 1] = v1
+            mo.KV[st, i, 0] = u0
+            mo.KV[st, i, 1] = u1
+            if n == 3:
+                sw.XS[st, i, 2] = x2
+                sw.VS[st, i, 2] = v2
+                mo.KX[st, i, 2] = v2
+                mo.KV[st, i, 2] = u2
+        for c in range(n):
+            K = mo.KX
+            Q = mo.KV
+            mo.Xn[i, c] = rk4_sum(mo.X[i, c], dt, K[0, i, c], K[1, i, c], K[2, i, c], K[3, i, c])
+            mo.Vn[i, c] = rk4_sum(mo.V[i, c], dt, Q[0, i, c], Q[1, i, c], Q[2, i, c], Q[3, i, c])
+
+
+# Every strategy agent's stages, in index order or in chunks over the processor's threads:
+# the same per-agent code either way, so the arithmetic does not depend on the thread count.
+@jit(parallel=True)
+def _k1_parallel(n_chunks, strat, tc, ag, mo, sw):
+    n_str = strat.shape[0]
+    for c in numba.prange(n_chunks):
+        _k1(c * n_str // n_chunks, (c + 1) * n_str // n_chunks, strat, tc, ag, mo, sw)
+
+
+@jit(parallel=True)
+def _k234_parallel(n_chunks, strat, tc, t1, dt, ag, mo, sw):
+    n_str = strat.shape[0]
+    for c in numba.prange(n_chunks):
+        _k234(c * n_str // n_chunks, (c + 1) * n_str // n_chunks, strat, tc, t1, dt, ag, mo, sw)
+
+
+@jit(_nrt=False, inline="always")
+def _behaviour_stage(behs, st, ts, i, N, n, n_bp, xvp, iop, ag, mo, des, out):
+    """Behaviour agent i's derivative at stage st into KX, KV (the kernel through its
+    pointer entry, cbca.behaviours.entry); returns the kernel's status."""
+    yd0, yd1, yd2, yd3, yd4, yd5, yd6, yd7, yd8 = desired_cached(i, ts, ag.TRJ, mo.DC)
+    des[0] = yd0
+    des[1] = yd1
+    des[n] = yd3
+    des[n + 1] = yd4
+    des[2 * n] = yd6
+    des[2 * n + 1] = yd7
+    if n == 3:
+        des[2] = yd2
+        des[5] = yd5
+        des[8] = yd8
+    st_ = behs[ag.beh_slot[i]](ts, i, N, n, n_bp, xvp, iop)
+    mo.KX[st, i, 0] = out[0]
+    mo.KX[st, i, 1] = out[1]
+    mo.KV[st, i, 0] = out[n]
+    mo.KV[st, i, 1] = out[n + 1]
+    if n == 3:
+        mo.KX[st, i, 2] = out[2]
+        mo.KV[st, i, 2] = out[5]
+    return st_
+
+
+@jit(_nrt=False)
+def _run_scan(
+    behs,
+    laws,
+    ag,
+    mo,
+    sw,
+    pr,
+    stats,
+    thr,
+    counts,
+    cut,
+    dt,
+    n_steps,
+    record_every,
+    rec,
+    tables,
+    control_,
+    cert_t,
+    cert_obs,
+    cert_oth,
+    pair_rbar,
+    threads,
+    strat,
+):
+    """The step loop of scan sampling (no allocation: every array is made by
+    :func:`simulate_scan`); returns (status, its time, its agent, records written)."""
+    N = mo.X.shape[0]
+    n = mo.X.shape[1]
+    kind = ag.kind
+    X = mo.X
+    V = mo.V
+    Xs = mo.XVs[0]
+    Vs = mo.XVs[1]
+    n_bp = ag.BP.shape[1]
+    io = mo.io
+    des = io[: 3 * n]
+    out = io[3 * n : 5 * n]
+    bprow = io[5 * n :]
+    xvp = address(mo.XVs)
+    iop = address(io)
+    bp_of = -1
+    n_str = strat.shape[0]
+    n_beh = N - n_str
+    grid = N > CELL_MIN_AGENTS
+    K = sw.trk_j.shape[1]
+    need_K = 0
+
+    status = STATUS_OK
+    status_t = 0.0
+    status_agent = -1
+    n_rec = 0
+    next_rec = 0
+    next_poll = 0
+    s = 0
+    while True:
+        tc = s * dt
+        t1 = (s + 1) * dt
+        if s == next_poll:
+            next_poll += POLL_EVERY
+            control_[CTL_STEPS] = s
+            if control_[CTL_STOP] != 0:
+                status = STATUS_INTERRUPTED
+                status_t = tc
+                break
+        # ---- sweeps due now (4.8), (4.9), and the certificate's test ----
+        built = False
+        for m in range(n_str):
+            i = strat[m]
+            if sw.nxt[i] == s:
+                if grid and not built:
+                    build_grid(X, n, cut, pr)  # the cells of the state at tc
+                    built = True
+                k = sweep(i, s, tc, X, n, laws, ag.law_slot, ag.LP, ag.SP, sw, pr, grid,
+                          tables, counts, mo.row, dt)  # fmt: skip
+                if k > K:
+                    need_K = max(need_K, k)
+        if need_K > 0:
+            status = STATUS_CAPACITY
+            status_t = tc
+            status_agent = need_K
+            break
+        _certify(tc, dt, X, n, ag, sw, cert_t, cert_obs, cert_oth, pair_rbar)
+
+        # ---- stage 1 of everyone ----
+        if threads > 1:
+            _k1_parallel(threads, strat, tc, ag, mo, sw)
+        else:
+            _k1(0, n_str, strat, tc, ag, mo, sw)
+        for m in range(n_str):
+            i = strat[m]
+            if sw.gnew[i] != mo.gam[i]:
+                mo.gam[i] = sw.gnew[i]
+                log_gamma(tables, counts, mo.row, tc, i, sw.hg[i], sw.gnew[i])
+        if n_beh > 0:
+            for i in range(N):
+                for c in range(n):
+                    Xs[i, c] = X[i, c]
+                    Vs[i, c] = V[i, c]
+            for i in range(N):
+                if kind[i] == KIND_STRATEGY:
+                    continue
+                if bp_of != i:
+                    for c in range(n_bp):
+                        bprow[c] = ag.BP[i, c]
+                    bp_of = i
+                if _behaviour_stage(behs, 0, tc, i, N, n, n_bp, xvp, iop, ag, mo, des, out):
+                    status = STATUS_BEHAVIOUR
+                    status_t = tc
+                    status_agent = i
+                    break
+            if status != STATUS_OK:
+                break
+        # ---- after k1: the pair minima of the step that ended at tc, checks, records ----
+        if s > 0:
+            pair_minima(s, tc, dt, n_steps, cut, X, mo.prevX, mo.KX[0], mo.prevQ, stats, pr,
+                        tables, counts, mo.row)  # fmt: skip
+        log_coincidences(tc, N, n, X, kind, mo.aux, sw, tables, counts, mo.row)
+        update_stats(tc, N, n, mo.KX[0], mo.KV[0], kind, mo.aux, stats, ag.speed_limit,
+                     thr[0], thr[1])  # fmt: skip
+        if s == next_rec or s == n_steps:
+            next_rec += record_every
+            record_state(n_rec, tc, N, n, X, mo.KX[0], mo.KV[0], mo.aux, mo.gam, ag.TRJ,
+                         mo.DC, rec)  # fmt: skip
+            n_rec += 1
+        if s == n_steps:
+            break
+
+        # ---- stages 2-4 and the update ----
+        desired_pairs(N, tc + 0.5 * dt, t1, ag.TRJ, mo.DC, mo.ROT, mo.TRIG,
+                      s % TRIG_EXACT_EVERY == 0)  # fmt: skip
+        if threads > 1:
+            _k234_parallel(threads, strat, tc, t1, dt, ag, mo, sw)
+        else:
+            _k234(0, n_str, strat, tc, t1, dt, ag, mo, sw)
+        if n_beh > 0:
+            for st in range(1, 4):
+                hp = stage_step(st, dt)
+                ts = stage_time(st, tc, dt, t1)
+                for i in range(N):
+                    for c in range(n):
+                        if kind[i] == KIND_STRATEGY:
+                            Xs[i, c] = sw.XS[st, i, c]
+                            Vs[i, c] = sw.VS[st, i, c]
+                        else:
+                            Xs[i, c] = rk4_stage(X[i, c], hp, mo.KX[st - 1, i, c])
+                            Vs[i, c] = rk4_stage(V[i, c], hp, mo.KV[st - 1, i, c])
+                for i in range(N):
+                    if kind[i] == KIND_STRATEGY:
+                        continue
+                    if bp_of != i:
+                        for c in range(n_bp):
+                            bprow[c] = ag.BP[i, c]
+                        bp_of = i
+                    if _behaviour_stage(behs, st, ts, i, N, n, n_bp, xvp, iop, ag, mo, des, out):
+                        status = STATUS_BEHAVIOUR
+                        status_t = ts
+                        status_agent = i
+                        break
+                if status != STATUS_OK:
+                    break
+            if status != STATUS_OK:
+                break
+            KX = mo.KX
+            KV = mo.KV
+            for i in range(N):
+                if kind[i] == KIND_STRATEGY:
+                    continue
+                for c in range(n):
+                    mo.Xn[i, c] = rk4_sum(X[i, c], dt, KX[0, i, c], KX[1, i, c], KX[2, i, c],
+                                          KX[3, i, c])  # fmt: skip
+                    mo.Vn[i, c] = rk4_sum(V[i, c], dt, KV[0, i, c], KV[1, i, c], KV[2, i, c],
+                                          KV[3, i, c])  # fmt: skip
+        for i in range(N):
+            for c in range(n):
+                mo.prevX[i, c] = X[i, c]
+                mo.prevQ[i, c] = mo.KX[0, i, c]
+                X[i, c] = mo.Xn[i, c]
+                V[i, c] = mo.Vn[i, c]
+        s += 1
+        bad = _first_nonfinite(N, n, X, V)
+        if bad >= 0:
+            status = STATUS_NONFINITE
+            status_t = s * dt
+            status_agent = bad
+            break
+    control_[CTL_STEPS] = s
+    return status, status_t, status_agent, n_rec
+
+
+_SCAN_RESULT_T = types.Tuple(
+    (
+        i8,  # status
+        f8,  # status time
+        i8,  # status agent (STATUS_CAPACITY: the capacity needed)
+        i8,  # records written
+        i8_1d,  # rows wanted in the tables
+        f8_2d,  # pair minimum (P, 2): distance, time
+        f8_2d,  # agent statistics (N, N_AS)
+        f8_2d,  # final positions
+        f8_2d,  # final velocities
+        f8_2d,  # sweep statistics (N, N_SS)
+    )
+)
+
+_SCAN_SIGNATURE = _SCAN_RESULT_T(
+    types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS),
+    types.UniTuple(LAW_T, N_LAW_SLOTS),
+    _AGENTS_T,
+    f8_2d,  # X0
+    f8_2d,  # V0
+    f8_1d,  # pair r
+    f8_1d,  # pair r_bar
+    f8,  # dt
+    i8,  # n_steps
+    i8,  # record_every
+    _RECORDS_T,
+    _TABLES_T,
+    i8_1d,  # control (CONTROL_LEN,)
+    i8,  # K: capacity of held samples per observer
+    f8_1d,  # out: certificate, first failing instant per pair (-1: never)
+    i8_1d,  # out: ... its observer
+    i8_1d,  # out: ... another neighbour acting on it then
+    i8,  # threads (1: serial)
+)
+
+
+@jit_sig(_SCAN_SIGNATURE)
+def simulate_scan(
+    behs,
+    laws,
+    ag,
+    X0,
+    V0,
+    pair_r,
+    pair_rbar,
+    dt,
+    n_steps,
+    record_every,
+    rec,
+    tables,
+    control_,
+    K,
+    cert_t,
+    cert_obs,
+    cert_oth,
+    threads,
+):
+    """Run one scenario with scan sampling; see the module docstring.
+
+    The event tables are filled up to their capacity, as in cbca.core.simulate; a status
+    STATUS_CAPACITY means an observer held more than K samples (the status agent is how
+    many): run again with that capacity.
+    """
+    N = X0.shape[0]
+    n = X0.shape[1]
+    mo = _new_motion(X0, V0, ag.TRJ, dt, ag.BP.shape[1])
+    sw = new_sweeps(N, n, K, ag.SP, ag.kind, dt)
+    thr = _thresholds(ag)
+    stats = _new_stats(N)
+    cut = _sweep_cut(ag.kind, ag.SP)
+    pr = new_pairs(mo.X, pair_r, pair_rbar, cut)
+    counts = np.zeros(N_TABLES, dtype=np.int64)
+    status, status_t, status_agent, n_rec = _run_scan(
+        behs,
+        laws,
+        ag,
+        mo,
+        sw,
+        pr,
+        stats,
+        thr,
+        counts,
+        cut,
+        dt,
+        n_steps,
+        record_every,
+        rec,
+        tables,
+        control_,
+        cert_t,
+        cert_obs,
+        cert_oth,
+        pair_rbar,
+        threads,
+        np.flatnonzero(ag.kind == KIND_STRATEGY),
+    )
+    return (
+        status,
+        status_t,
+        status_agent,
+        n_rec,
+        counts,
+        pr.PR[:, 0:2].copy(),
+        stats,
+        mo.X,
+        mo.V,
+        sw.stats,
+    )
+
+
+#: the entry under the name cbca.api calls (as cbca.core.simulate.simulate)
+simulate = simulate_scan
