@@ -39,6 +39,25 @@ def safe(text: Any) -> str:
     return _CONTROL.sub(sub, s.replace("\n", "\\n").replace("\t", " "))
 
 
+#: The longest line of the explanations and warnings, in characters (names that would
+#: make one longer are shortened; a crowd's pairs are counted, not listed).
+MAX_LINE = 200
+
+#: The longest agent name written whole in a grouped line.
+MAX_NAME = 24
+
+
+def short(name: Any) -> str:
+    """An agent name as a grouped line shows it: escaped, and cut to :data:`MAX_NAME`."""
+    s = safe(name)
+    return s if len(s) <= MAX_NAME else s[: MAX_NAME - 3] + "..."
+
+
+def clip(line: str, width: int = MAX_LINE) -> str:
+    """A line cut to ``width`` characters ("..." at the end when cut)."""
+    return line if len(line) <= width else line[: width - 3] + "..."
+
+
 # -- consoles ----------------------------------------------------------------------------------
 
 
@@ -198,13 +217,15 @@ def warning_lines(warnings: Iterable[Any]) -> list[str]:
     """One short line per warning, with the command that gives its long form.
 
     The scenario layer has already grouped warnings per condition (a count and the worst
-    pairs, :class:`cbca.scenario.ScenarioWarning`), so each is one line here.
+    pairs, :class:`cbca.scenario.ScenarioWarning`), so each is one line here, of at most
+    :data:`MAX_LINE` characters before the command; the JSON report's
+    ``warning_details`` has every pair.
     """
     out = []
     for w in warnings:
         code = getattr(w, "code", None)
-        line = safe(str(w))
-        out.append(f"{line} [cbca explain {code}]" if code and code != "pair-note" else line)
+        tail = f" [cbca explain {code}]" if code and code != "pair-note" else ""
+        out.append(clip(safe(str(w)), MAX_LINE - len(tail)) + tail)
     return out
 
 
@@ -216,7 +237,7 @@ def _num_text(v: float | None, spec: str = ".4g") -> str:
 
 
 def _speed_line(b: dict, report: dict) -> str:
-    agent = safe(b["agent"])
+    agent = short(b["agent"])
     top = (report.get("max_speed") or {}).get(b["agent"])
     m = re.search(r"than (?:the )?(eta_[xy] = [-+0-9.eE]+)", b.get("message", ""))
     bound = m.group(1) if m else None
@@ -232,8 +253,88 @@ def _speed_line(b: dict, report: dict) -> str:
     return text
 
 
+def _shown() -> int:
+    # here, not at the top: importing cbca.scenario loads the core (numba), which the text
+    # of a report read back does not need
+    from cbca.scenario.warning import WORST_SHOWN
+
+    return WORST_SHOWN
+
+
+def _depth(p: dict) -> float:
+    """How deep a pair of a report came into Omega (r - min distance); unknown: last."""
+    d, r = p["min_distance"], p["r"]
+    return r - d if d is not None and r is not None else -float("inf")
+
+
+def _excess(b: dict) -> float:
+    return b["excess"] if b.get("excess") is not None else -float("inf")
+
+
+def _omega_lines(report: dict) -> list[str]:
+    """The pairs that entered Omega, the deepest first: every one, or (more than
+    :data:`~cbca.scenario.warning.WORST_SHOWN`) their count and the deepest few."""
+    shown = _shown()
+    bad = sorted((p for p in report["pairs"] if p.get("entered_omega")), key=_depth, reverse=True)
+    out = []
+    if len(bad) > shown:
+        out.append(
+            f"omega: {len(bad)} pairs entered Omega, the deepest {shown} below (every pair: "
+            "--report)"
+        )
+    for p in bad[:shown]:
+        d, r = p["min_distance"], p["r"]
+        depth = "" if d is None or r is None else f" ({r - d:.4g} m inside)"
+        out.append(
+            f"omega: {short(p['a'])}-{short(p['b'])} came to {_num_text(d)} m < r = "
+            f"{_num_text(r)} m{depth} at t = {_num_text(p['min_distance_time'])} s"
+        )
+    return out
+
+
+def _speed_lines(report: dict, prefix: str) -> list[str]:
+    """The agents over their speed bounds, the worst first (grouped as :func:`_omega_lines`)."""
+    shown = _shown()
+    broken = [
+        b for b in report.get("broken_assumptions", []) if b["kind"] in ("speed", "lemma_4_1")
+    ]
+    broken.sort(key=_excess, reverse=True)
+    out = []
+    if len(broken) > shown:
+        out.append(
+            f"{prefix}{len(broken)} agents moved faster than their bounds, the worst {shown} "
+            "below (every agent: --report)"
+        )
+    return out + [f"{prefix}{_speed_line(b, report)}" for b in broken[:shown]]
+
+
+def _other_lines(report: dict) -> list[str]:
+    """Broken assumptions other than speeds, per kind: every one, or the count and the
+    worst few."""
+    shown = _shown()
+    kinds: dict[str, list[dict]] = {}
+    for b in report.get("broken_assumptions", []):
+        if b["kind"] not in ("speed", "lemma_4_1"):
+            kinds.setdefault(b["kind"], []).append(b)
+    out = []
+    for kind, bs in kinds.items():
+        if len(bs) > shown:
+            bs = sorted(bs, key=_excess, reverse=True)
+            out.append(
+                f"{len(bs)} agents broke an assumption ({kind}), the worst {shown} below "
+                "(every agent: --report)"
+            )
+        out += [clip(safe(b["message"])) for b in bs[:shown]]
+    return out
+
+
 def failed_checks(report: dict) -> list[str]:
-    """Each failed check of a report in words, with its numbers (pair, time, value, limit)."""
+    """Each failed check of a report in words, with its numbers (pair, time, value, limit).
+
+    Pairs in Omega and agents over their speed bounds are listed the worst first; more than
+    :data:`~cbca.scenario.warning.WORST_SHOWN` of them are said as a count and the worst
+    few (the JSON report has every one). No line is longer than about :data:`MAX_LINE`.
+    """
     out = []
     if report["expected"] == "violation" and not report["passed"]:
         out.append(
@@ -247,26 +348,14 @@ def failed_checks(report: dict) -> list[str]:
             continue
         name = c["name"]
         if name == "omega":
-            for p in report["pairs"]:
-                if p.get("entered_omega"):
-                    d, r = p["min_distance"], p["r"]
-                    depth = "" if d is None or r is None else f" ({r - d:.4g} m inside)"
-                    out.append(
-                        f"omega: {safe(p['a'])}-{safe(p['b'])} came to {_num_text(d)} m < r = "
-                        f"{_num_text(r)} m{depth} at t = {_num_text(p['min_distance_time'])} s"
-                    )
+            out += _omega_lines(report)
             continue
         if name == "speed_bounds":
-            broken = [
-                b
-                for b in report.get("broken_assumptions", [])
-                if b["kind"] in ("speed", "lemma_4_1")
-            ]
-            for b in broken:
-                out.append(f"speed_bounds: {_speed_line(b, report)}")
-            if broken:
+            lines = _speed_lines(report, "speed_bounds: ")
+            if lines:
+                out += lines
                 continue
-        out.append(f"{name}: {safe(c['detail'])}")
+        out.append(clip(f"{name}: {safe(c['detail'])}"))
     return out
 
 
@@ -292,10 +381,16 @@ def design_lines(notes: Iterable[Any]) -> list[str]:
             continue
         key = (m["thm"], f"{float(m['r']):.4g}", f"{float(m['theta']):.4g}")
         groups.setdefault(key, []).append(safe(m["agent"]))
-    out = [
-        f"optimal: Theorem {thm} for {', '.join(agents)} (r = {r} m, theta = {theta} rad)"
-        for (thm, r, theta), agents in groups.items()
-    ]
+    out = []
+    for (thm, r, theta), agents in groups.items():
+        line = f"optimal: Theorem {thm} for {', '.join(agents)} (r = {r} m, theta = {theta} rad)"
+        if len(line) > MAX_LINE:  # a crowd: the count and the first few
+            first = ", ".join(short(a) for a in agents[: _shown()])
+            line = (
+                f"optimal: Theorem {thm} for {len(agents)} agents ({first}, ...) (r = {r} m, "
+                f"theta = {theta} rad)"
+            )
+        out.append(line)
     return out + other
 
 
@@ -314,12 +409,9 @@ def explain_outcome(o) -> list[tuple[str, str]]:
         covered = r["expected"] != "violation" and any(
             c["name"] == "speed_bounds" and not c["passed"] for c in r["checks"]
         )
-    for b in r.get("broken_assumptions", []):
-        speed = b["kind"] in ("speed", "lemma_4_1")
-        if speed and not covered:
-            lines.append(("broken", _speed_line(b, r)))
-        elif not speed:
-            lines.append(("broken", safe(b["message"])))
+    if not covered:
+        lines += [("broken", t) for t in _speed_lines(r, "")]
+    lines += [("broken", t) for t in _other_lines(r)]
     lines += [("design", t) for t in design_lines(r.get("design_notes", []))]
     if not r["guaranteed"]:
         lines += [("warning", t) for t in warning_lines(o.warnings)]

@@ -2,6 +2,11 @@
 
 :func:`run_checks` decides (each :class:`Check` and whether the expectation is met);
 :func:`report_entry` only describes the result. :func:`evaluate` does both, as before.
+
+A check's ``detail`` is one line: where more than
+:data:`~cbca.scenario.warning.WORST_SHOWN` pairs or agents fail it (a crowd), it gives their
+count and the worst of them, and the report's ``pairs``, ``max_control`` or
+``broken_assumptions`` hold every one.
 """
 
 from __future__ import annotations
@@ -39,9 +44,33 @@ def _final_errors(res) -> dict[str, float]:
     return {res.names[i]: float(res.tracking_error[-1, i]) for i in res.strategy_agents}
 
 
+def _shown() -> int:
+    # here, not at the top: importing cbca.scenario loads the core (numba); a run has
+    # loaded it already
+    from cbca.scenario.warning import WORST_SHOWN
+
+    return WORST_SHOWN
+
+
+def _depth(p) -> float:
+    """How deep a pair came into Omega (r - min distance), for worst-first order; a
+    non-finite minimum sorts last."""
+    d = p.r - p.min_distance
+    return d if math.isfinite(d) else -math.inf
+
+
 def _omega_check(res) -> Check:
-    bad = [p for p in res.pairs if p.entered_omega]
-    if bad:
+    WORST_SHOWN = _shown()
+    bad = sorted((p for p in res.pairs if p.entered_omega), key=_depth, reverse=True)
+    if len(bad) > WORST_SHOWN:
+        # a crowd: the count and the deepest few; every pair is under the report's "pairs"
+        worst = ", ".join(
+            f"{p.a}-{p.b} ({p.min_distance:.4g} m < r = {p.r:g} m at t = "
+            f"{p.min_distance_time:.4g} s)"
+            for p in bad[:WORST_SHOWN]
+        )
+        detail = f'{len(bad)} pairs came inside r, the deepest {worst}; every pair under "pairs"'
+    elif bad:
         detail = "; ".join(
             f"{p.a}-{p.b} came to {p.min_distance:.6g} m < r = {p.r:g} m at t = "
             f"{p.min_distance_time:.4f} s"
@@ -62,13 +91,39 @@ def _tracking_check(bound: float, final_err: dict[str, float]) -> Check:
 
 
 def _control_check(scn, res) -> Check:
+    WORST_SHOWN = _shown()
     over = []
     max_u = _field(res.agent_stats, "max_u", 3)
     for i in res.strategy_agents:
         mu = scn.agents[i].strategy.mu
         if max_u[i] > 2 * mu * (1 + TOL_BOUND):  # (4.2): ||u|| <= 2 mu
-            over.append(f"{res.names[i]}: ||u|| = {max_u[i]:.6g} > 2 mu = {2 * mu:g}")
-    return Check("control_bound", not over, "; ".join(over) or "||u|| <= 2 mu")
+            over.append(
+                (max_u[i] / (2 * mu), f"{res.names[i]}: ||u|| = {max_u[i]:.6g} > 2 mu = {2 * mu:g}")
+            )
+    if len(over) > WORST_SHOWN:
+        over.sort(key=lambda e: -e[0])  # the largest ratio to the bound first; stable
+        worst = "; ".join(t for _, t in over[:WORST_SHOWN])
+        detail = f'{len(over)} agents above the bound, the worst {worst}; every agent under "max_control"'
+        return Check("control_bound", False, detail)
+    return Check("control_bound", not over, "; ".join(t for _, t in over) or "||u|| <= 2 mu")
+
+
+def _speed_check(res) -> Check:
+    WORST_SHOWN = _shown()
+    sb = [b for b in res.broken if b.kind in ("speed", "lemma_4_1")]
+    if len(sb) > WORST_SHOWN:
+        sb = sorted(sb, key=lambda b: -b.excess if math.isfinite(b.excess) else math.inf)
+        worst = ", ".join(
+            f"{b.agent!r} ({b.excess:.4g} m/s over, first at t = {b.time:.4g} s)"
+            for b in sb[:WORST_SHOWN]
+        )
+        detail = (
+            f"{len(sb)} agents moved faster than their bounds, the worst {worst}; every agent "
+            'under "broken_assumptions"'
+        )
+        return Check("speed_bounds", False, detail)
+    detail = "; ".join(b.message for b in sb) or "every speed within its bound"
+    return Check("speed_bounds", not sb, detail)
 
 
 def run_checks(scn, res) -> tuple[list[Check], bool]:
@@ -80,9 +135,7 @@ def run_checks(scn, res) -> tuple[list[Check], bool]:
     if c.final_tracking_error is not None:
         checks.append(_tracking_check(c.final_tracking_error, _final_errors(res)))
     if c.speed_bounds:
-        sb = [b for b in res.broken if b.kind in ("speed", "lemma_4_1")]
-        detail = "; ".join(b.message for b in sb) or "every speed within its bound"
-        checks.append(Check("speed_bounds", not sb, detail))
+        checks.append(_speed_check(res))
     if c.control_bound:
         checks.append(_control_check(scn, res))
     n_obs = int(len(res.observations))
@@ -128,14 +181,53 @@ def _pair_entry(p) -> dict:
     }
 
 
+#: Above this many pairs (a crowd), the report lists each distinct condition once, with the
+#: number of pairs it stands for; up to it, every pair's conditions (the format of two agents).
+GROUP_CONDITIONS_ABOVE = 64
+
+
+def _items(cond) -> tuple:
+    return tuple((k, _num(v) if isinstance(v, float) else v) for k, v in cond.to_dict().items())
+
+
 def _conditions(res) -> list[dict]:
+    if len(res.pairs) > GROUP_CONDITIONS_ABOVE:
+        return _grouped_conditions(res)
     out = []
     for p in res.pairs:
         for cond in p.conditions:
-            d = cond.to_dict()
+            d = dict(_items(cond))
             d["pair"] = f"{p.a}-{p.b}"
-            out.append({k: (_num(v) if isinstance(v, float) else v) for k, v in d.items()})
+            out.append(d)
     return out
+
+
+def _grouped_conditions(res) -> list[dict]:
+    """Each distinct condition once, in the order of its first pair, with ``pair`` (that
+    first pair) and ``pairs`` (how many pairs have it)."""
+    out = []
+    by_content: dict[tuple, dict] = {}
+    by_id: dict[int, dict] = {}  # pairs of one design share their Condition objects
+    for p in res.pairs:
+        for cond in p.conditions:
+            e = by_id.get(id(cond))
+            if e is None:
+                key = _items(cond)
+                e = by_content.get(key)
+                if e is None:
+                    e = by_content[key] = dict(key)
+                    e["pair"] = f"{p.a}-{p.b}"
+                    e["pairs"] = 0
+                    out.append(e)
+                by_id[id(cond)] = e
+            e["pairs"] += 1
+    return out
+
+
+def _warning_detail(w) -> dict:
+    if hasattr(w, "to_dict"):
+        return w.to_dict(full=True)
+    return {"code": None, "message": str(w)}
 
 
 def report_entry(scn, res, checks: list[Check], met: bool) -> dict:
@@ -180,6 +272,9 @@ def report_entry(scn, res, checks: list[Check], met: bool) -> dict:
             for b in res.broken
         ],
         "warnings": [str(w) for w in scn.warnings],
+        # each warning's fields and every pair or agent it concerns (the lines above name
+        # the worst few only)
+        "warning_details": [_warning_detail(w) for w in scn.warnings],
         "design_notes": [str(d) for d in scn.design_notes],
         "duration": scn.duration,
         "dt": scn.dt,

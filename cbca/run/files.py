@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from cbca.errors import OutputError
-from cbca.run.checks import _fmt
+from cbca.run.checks import _fmt, _shown
 from cbca.run.outcome import Outcome, exit_code
 
 #: Temporaries of cbca: ``.<name>.<pid>.partial`` (outputs, recordings) and the older
@@ -211,6 +211,34 @@ def _failure_message(o: Outcome) -> str:
     return "; ".join(f"{c['name']}: {c['detail']}" for c in r["checks"] if not c["passed"])
 
 
+def _depth(p: dict) -> float:
+    d, r = p["min_distance"], p["r"]
+    return -(r - d) if d is not None and r is not None else float("inf")
+
+
+def _failure_text(o: Outcome, message: str) -> str:
+    """The failure's text: its message and, where a check names only the worst few pairs
+    or agents (a crowd), every one of them, a line each."""
+    r = o.report
+    if r["expected"] == "violation":
+        return message
+    WORST_SHOWN = _shown()
+    failed = {c["name"] for c in r["checks"] if not c["passed"]}
+    lines = []
+    bad = [p for p in r["pairs"] if p.get("entered_omega")] if "omega" in failed else []
+    bad.sort(key=_depth)  # the deepest first, as the message
+    if len(bad) > WORST_SHOWN:
+        lines += [
+            f"omega: {p['a']}-{p['b']} came to {_fmt(p['min_distance'], '.6g')} m < r = "
+            f"{_fmt(p['r'], 'g')} m at t = {_fmt(p['min_distance_time'], '.4f')} s"
+            for p in bad
+        ]
+    sb = [b for b in r.get("broken_assumptions", []) if b["kind"] in ("speed", "lemma_4_1")]
+    if "speed_bounds" in failed and len(sb) > WORST_SHOWN:
+        lines += [f"speed_bounds: {b['message']}" for b in sb]
+    return os.linesep.join([message, *lines]) if lines else message
+
+
 def _sub(parent, tag: str, text: str | None = None, **attrs: str):
     import xml.etree.ElementTree as ET
 
@@ -222,6 +250,9 @@ def _sub(parent, tag: str, text: str | None = None, **attrs: str):
 
 def junit_xml(outcomes: Sequence[Outcome]) -> str:
     """JUnit XML, one test case per scenario; failures say which pair came how close.
+
+    A failure's ``message`` is its checks' one-line details (a crowd's: the count and the
+    worst few); its text adds every pair in Omega and every agent over its speed bound.
 
     A file that did not run is an ``error`` (its type is the status), except the files an
     interrupt left unrun, which are ``skipped``; ``time`` is the wall time in seconds.
@@ -257,7 +288,7 @@ def junit_xml(outcomes: Sequence[Outcome]) -> str:
             _sub(case, "error", o.message, type=o.status, message=o.message)
         elif not o.passed:
             msg = _failure_message(o)
-            _sub(case, "failure", msg, message=msg)
+            _sub(case, "failure", _failure_text(o, msg), message=msg)
         notes = [str(w) for w in o.warnings]
         if o.recording_error:
             notes.append(o.recording_error)

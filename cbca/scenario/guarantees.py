@@ -29,7 +29,7 @@ from cbca.api import Agent
 from cbca.api.guarantee import pair_guarantees
 from cbca.api.trajectories import sup_feedforward
 from cbca.design.conditions import initial_conditions, tracking_conditions
-from cbca.scenario.warning import CODES, ScenarioWarning, make_warning
+from cbca.scenario.warning import CODES, ScenarioWarning, _short, make_warning
 
 __all__ = ["guarantee_warnings", "near_pairs"]
 
@@ -275,7 +275,7 @@ def _build(col: _Collector, names: tuple[str, ...], agents: list[Agent]) -> list
             if code == "faster-than-assumed":
                 if len(P) == 1:
                     o, x = fkey
-                    other, observer = repr(names[x]), repr(names[o])
+                    other, observer = repr(_short(names[x])), repr(_short(names[o]))
                 else:
                     other, observer = "an agent", "a strategy agent"
             elif code == "pair-note":

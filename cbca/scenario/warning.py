@@ -23,8 +23,16 @@ from cbca.errors import CbcaError
 
 __all__ = ["CODES", "TITLES", "ScenarioWarning", "UnknownCodeError", "explain", "make_warning"]
 
-#: How many pairs or agents a grouped warning names in its short line.
+#: How many pairs or agents a grouped warning names in its short line (and the run's
+#: reports name of the pairs in Omega and the agents over their bounds, :mod:`cbca.output`).
 WORST_SHOWN = 3
+
+#: The longest agent name a short line holds whole (longer ones end in "...").
+MAX_NAME = 24
+
+
+def _short(name: str) -> str:
+    return name if len(name) <= MAX_NAME else name[: MAX_NAME - 3] + "..."
 
 
 @dataclass(frozen=True)
@@ -482,13 +490,15 @@ def make_warning(
         value=_num(value), limit=_num(limit), unit=unit, other=other, observer=observer
     )
     if pair_index is not None and len(pair_index):
-        shown = [f"{names[a]}/{names[b]}" for a, b in pair_index[:WORST_SHOWN].tolist()]
+        shown = [
+            f"{_short(names[a])}/{_short(names[b])}" for a, b in pair_index[:WORST_SHOWN].tolist()
+        ]
         count = len(pair_index)
         seen = dict.fromkeys(int(i) for i in pair_index.ravel().tolist())
         agents = tuple(names[i] for i in sorted(seen))
         unit_word = "pairs"
     elif agent_index:
-        shown = [names[i] for i in agent_index[:WORST_SHOWN]]
+        shown = [_short(names[i]) for i in agent_index[:WORST_SHOWN]]
         count = len(agent_index)
         agents = tuple(names[i] for i in agent_index)
         unit_word = "agents"

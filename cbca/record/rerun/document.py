@@ -166,11 +166,27 @@ def document(sc: Scene) -> str:
     if run.parameters_markdown:
         L += ["## Parameters", "", run.parameters_markdown.strip(), ""]
     else:
-        for i, s in sorted(sc.strategies.items()):
-            L += _design_table(sc.names[i], s)
+        if not sc.crowd:
+            for i, s in sorted(sc.strategies.items()):
+                L += _design_table(sc.names[i], s)
+        else:  # a crowd: one table per distinct design, with the count of its agents
+            designs: dict = {}
+            for i, s in sorted(sc.strategies.items()):
+                designs.setdefault(s, []).append(sc.names[i])
+            for s, names in designs.items():
+                who = names[0] if len(names) == 1 else f"{len(names)} agents ({names[0]}, ...)"
+                L += _design_table(who, s)
 
     L += ["## Design conditions", ""]
-    for p in res.pairs:
+    more = len(res.pairs) - len(sc.shown)
+    if more:
+        L += [
+            f"{len(res.pairs)} pairs; the {len(sc.shown)} that came nearest (smallest margin "
+            "to r) are shown here, every pair's conditions are in the JSON report "
+            "(`cbca run --report`).",
+            "",
+        ]
+    for p in sc.shown:
         if not p.theorem:
             L += [f"### {p.a}-{p.b}: no agent of the pair avoids; no theorem applies", ""]
             continue
@@ -203,12 +219,19 @@ def document(sc: Scene) -> str:
         "| pair | theorem | min distance (m) | at t (s) | r (m) | entered Omega | guaranteed |",
         "|---|---|---|---|---|---|---|",
     ]
-    for p in res.pairs:
+    for p in sc.shown:
         L.append(
             f"| {p.a}-{p.b} | {p.theorem or '-'} | {p.min_distance:.6g} | {p.min_distance_time:.4f} | "
             f"{p.r:g} | {'**yes**' if p.entered_omega else 'no'} | {_fmt(p.guaranteed)} |"
         )
     L.append("")
+    if more:
+        entered = sum(1 for p in res.pairs if p.entered_omega)
+        L += [
+            f"The {len(sc.shown)} nearest of {len(res.pairs)} pairs; {entered} pairs entered "
+            "Omega in all (every pair: `cbca run --report`).",
+            "",
+        ]
     L.append(
         f"{len(res.observations)} observations, {len(res.gamma_switches)} gamma switches, "
         f"{int(np.sum(res.region_events.code == 2))} "

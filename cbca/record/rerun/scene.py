@@ -52,6 +52,12 @@ REF_COLOURS = {"r": (220, 30, 30), "r_bar": (245, 150, 20), "R": (110, 110, 110)
 BOUND_COLOUR = (90, 90, 90)
 MAX_PATH_POINTS = 4000  # points of a drawn desired trajectory
 
+#: A run with more pairs than this (a crowd) is recorded pair by pair only for the pairs
+#: that came nearest: this many, the smallest margin to r first (docs/architecture.md).
+#: Their distances, observations and sampling steps are drawn, and the time series of
+#: their agents; every pair's minimum stays in one series and in the events.
+MAX_PAIRS_SHOWN = 20
+
 
 def recording_id(stem: str) -> str:
     """The recording id of a stem: deterministic, so a re-run replaces the same recording."""
@@ -123,6 +129,22 @@ def _bounds(result, agents, strategies: dict[int, Any], n: int) -> tuple[np.ndar
     return lo, hi
 
 
+def _shown_pairs(result) -> tuple:
+    """Every pair, or in a crowd the :data:`MAX_PAIRS_SHOWN` of smallest margin (min
+    distance - r; pairs without an avoiding agent by their distance), in pair order."""
+    pairs = list(result.pairs)
+    if len(pairs) <= MAX_PAIRS_SHOWN:
+        return tuple(pairs)
+
+    def margin(k: int) -> float:
+        p = pairs[k]
+        m = p.min_distance - p.r if p.r > 0 else p.min_distance
+        return m if np.isfinite(m) else np.inf
+
+    near = sorted(range(len(pairs)), key=margin)[:MAX_PAIRS_SHOWN]
+    return tuple(pairs[k] for k in sorted(near))
+
+
 @dataclass(frozen=True)
 class Story:
     """The moment a recording opens on: the closest approach of the pair that came nearest
@@ -187,6 +209,7 @@ class Scene:
     lo: np.ndarray  # world bounds (n,): every agent and its regions
     hi: np.ndarray
     story: Story  # what the viewer opens on
+    shown: tuple = ()  # the pairs drawn pair by pair (all but in a crowd: MAX_PAIRS_SHOWN)
 
     @classmethod
     def build(cls, run: RunInfo, result) -> Scene:
@@ -228,7 +251,22 @@ class Scene:
             lo=lo - margin,
             hi=hi + margin,
             story=Story.of(result, strategies),
+            shown=_shown_pairs(result),
         )
+
+    @property
+    def crowd(self) -> bool:
+        """More pairs than :data:`MAX_PAIRS_SHOWN`: only :attr:`shown` drawn pair by pair."""
+        return len(self.result.pairs) > MAX_PAIRS_SHOWN
+
+    @property
+    def shown_agents(self) -> list[int]:
+        """The agents whose own time series are drawn: all, or in a crowd those of the
+        shown pairs (in index order)."""
+        if not self.crowd:
+            return list(range(len(self.names)))
+        index = {n: i for i, n in enumerate(self.names)}
+        return sorted({index[x] for p in self.shown for x in (p.a, p.b)})
 
     @property
     def points(self):
@@ -250,16 +288,28 @@ class Scene:
         return 0.0
 
     def observed_pairs(self) -> list[tuple[int, int, np.recarray]]:
-        """(observer, observed, its rows of the observation table), in index order."""
+        """(observer, observed, its rows of the observation table), in index order; in a
+        crowd only the ordered pairs of the shown pairs."""
         obs = self.result.observations
         out = []
         if len(obs) == 0:
             return out
-        pairs = np.stack([obs.observer, obs.observed], axis=1).astype(np.int64)
-        keys = np.unique(pairs, axis=0)
-        for i, j in keys:
-            m = (obs.observer == i) & (obs.observed == j)
-            out.append((int(i), int(j), obs[m]))
+        N = len(self.names)
+        code = obs.observer.astype(np.int64) * N + obs.observed.astype(np.int64)
+        order = np.argsort(code, kind="stable")  # each pair's rows keep their order
+        keys, first = np.unique(code[order], return_index=True)
+        ends = np.append(first[1:], len(order))
+        want = None
+        if self.crowd:
+            index = {n: i for i, n in enumerate(self.names)}
+            want = set()
+            for p in self.shown:
+                a, b = index[p.a], index[p.b]
+                want |= {a * N + b, b * N + a}
+        for k, lo, hi in zip(keys.tolist(), first.tolist(), ends.tolist(), strict=True):
+            if want is not None and k not in want:
+                continue
+            out.append((k // N, k % N, obs[order[lo:hi]]))
         return out
 
     def held(self, i: int, rows: np.ndarray) -> np.ndarray:

@@ -10,6 +10,10 @@ Entity tree (``<a>``, ``<b>``, ``<i>``, ``<j>`` are agent names)::
     metrics/u/<a>, ua/<a>, u_bound/<a>      ||u||, ||ua||, 2 mu
     metrics/tracking_error/<a>              ||x - x_d||
     metrics/gamma/<a>                       gamma of (4.24) (steps, at the switch times)
+
+In a crowd (more pairs than ``scene.MAX_PAIRS_SHOWN``) the series of a pair are logged for
+the pairs that came nearest only (``Scene.shown``), and the series of an agent for their
+agents; ``metrics/distance/minima`` has every pair's minimum.
 """
 
 from __future__ import annotations
@@ -37,8 +41,9 @@ def log_distances(rec: rr.RecordingStream, sc: Scene) -> None:
     tc = times(sc.t)
     many = len(sc.result.pairs) > 1
     refs_drawn: set[tuple[float, float, float]] = set()
-    for p, pr in enumerate(sc.result.pairs):
-        a, b = sc.names.index(pr.a), sc.names.index(pr.b)
+    index = {n: i for i, n in enumerate(sc.names)}
+    for p, pr in enumerate(sc.shown):  # every pair, or a crowd's nearest (Scene.shown)
+        a, b = index[pr.a], index[pr.b]
         base = f"metrics/distance/{pr.a}-{pr.b}"
         rec.log(
             base,
@@ -135,7 +140,8 @@ def log_controls(rec: rr.RecordingStream, sc: Scene) -> None:
     unorm = np.linalg.norm(sc.U, axis=-1)
     gsw = sc.result.gamma_switches
     bounds_drawn: set[float] = set()
-    for i, agent in enumerate(sc.run.agents):
+    for i in sc.shown_agents:  # every agent, or a crowd's of the nearest pairs
+        agent = sc.run.agents[i]
         name = agent.name
         rec.log(
             f"metrics/u/{name}",
