@@ -231,7 +231,11 @@ def test_main_job_prints_the_table_writes_both_files_and_exits_0(main_job):
         assert s["recording"] == str(out / "rec" / f"{Path(s['file']).stem}.rrd")
     suite = ET.parse(out / "r.xml").getroot()
     assert suite.tag == "testsuite"
-    assert (suite.get("tests"), suite.get("failures"), suite.get("errors")) == ("9", "0", "0")
+    assert (suite.get("tests"), suite.get("failures"), suite.get("errors")) == (
+        str(len(SHIPPED)),
+        "0",
+        "0",
+    )
     assert [c.get("name") for c in suite.iter("testcase")] == names
     assert not list(suite.iter("failure")) and not list(suite.iter("error"))
 
