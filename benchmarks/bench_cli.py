@@ -35,7 +35,8 @@ def lap(name, t=[t0]):
     now = time.perf_counter(); laps[name] = now - t[0]; t[0] = now
 import typer, cbca.cli; lap("typer + cbca.cli")
 import numba; lap("import numba")
-from numba.core import caching
+import cbca.core._jit; lap("import cbca.core._jit")
+from numba.core import caching  # hooked after cbca.core._jit has installed its lighter load
 loads = []
 orig = caching.Cache.load_overload
 def timed(self, sig, ctx):
@@ -138,7 +139,7 @@ def main() -> None:
         first, rest = loads[0], loads[1:]
         print(
             f"  numba cache loads: {len(loads)} overloads; the first ({first[0]}) "
-            f"{first[1]:.3f} s (numba sets up its CPU target then), the other "
+            f"{first[1]:.3f} s (numba sets up its CPU target and NRT then), the other "
             f"{len(rest)} {sum(t for _, t in rest):.3f} s"
         )
         print("    " + ", ".join(name for name, _ in loads))

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cbca.core.trajectory import (
+from cbca.core.rows import (
     HARMONIC_HEAD,
     HARMONIC_TERM,
     KIND_HARMONIC,

@@ -4,23 +4,37 @@
 its acceleration into ``out[n:]``. A kinematic behaviour (a velocity command) writes zero
 acceleration: the core reports the velocity it returns. Each kernel keeps its helpers in
 this module (a cached caller does not notice changes in helpers inlined from elsewhere).
+
+Each kernel is compiled (or loaded from numba's cache) the first time it is looked up here,
+``kernels.idle``: a run loads only the kernels it uses (each load costs a warm start-up
+~10 ms; benchmarks/README.md).
 """
 
 from __future__ import annotations
 
 import math
+import threading
 
 from cbca.core._jit import BEHAVIOUR_SIG, jit_sig
 
+_PLAIN: dict = {}
+_LOCK = threading.Lock()
 
-@jit_sig(BEHAVIOUR_SIG)
+
+def _kernel(fn):
+    """A kernel of BEHAVIOUR_SIG, compiled on first lookup (:func:`__getattr__`)."""
+    _PLAIN[fn.__name__] = fn
+    return fn
+
+
+@_kernel
 def idle(t, i, X, V, desired, params, out):
     """Stands still (also fills unused kernel slots)."""
     for a in range(out.shape[0]):
         out[a] = 0.0
 
 
-@jit_sig(BEHAVIOUR_SIG)
+@_kernel
 def trajectory_kinematic(t, i, X, V, desired, params, out):
     """ydot = sat_speed(ydot_d + k (y_d - y)): tracks x_d and never exceeds ``speed``.
 
@@ -49,7 +63,7 @@ def trajectory_kinematic(t, i, X, V, desired, params, out):
         out[5] = 0.0
 
 
-@jit_sig(BEHAVIOUR_SIG)
+@_kernel
 def trajectory_double_integrator(t, i, X, V, desired, params, out):
     """ydd = ydd_d + kappa yd_d - g(y - y_d) - kappa ydot: (4.3)-(4.4) without avoidance.
 
@@ -73,7 +87,7 @@ def trajectory_double_integrator(t, i, X, V, desired, params, out):
         out[n + a] = desired[2 * n + a] + kappa * desired[n + a] - g - kappa * V[i, a]
 
 
-@jit_sig(BEHAVIOUR_SIG)
+@_kernel
 def pursuing_kinematic(t, i, X, V, desired, params, out):
     """Heads straight at agent ``target`` at ``speed``: the kinematic worst case.
 
@@ -92,7 +106,7 @@ def pursuing_kinematic(t, i, X, V, desired, params, out):
         out[n + a] = 0.0
 
 
-@jit_sig(BEHAVIOUR_SIG)
+@_kernel
 def pursuing_accel(t, i, X, V, desired, params, out):
     """Pursuer with bounded acceleration: ydd = sat_a_max(k (v* - ydot)), v* = speed * dir.
 
@@ -125,7 +139,7 @@ def pursuing_accel(t, i, X, V, desired, params, out):
         out[a] = V[i, a]
 
 
-@jit_sig(BEHAVIOUR_SIG)
+@_kernel
 def scripted(t, i, X, V, desired, params, out):
     """Piecewise-linear motion through time-stamped waypoints (a velocity command).
 
@@ -147,3 +161,24 @@ def scripted(t, i, X, V, desired, params, out):
             for a in range(n):
                 out[a] = (params[b1 + 1 + a] - params[b0 + 1 + a]) / (t1 - t0)
             return
+
+
+# The plain functions leave the namespace: looking a kernel up compiles it.
+for _name in _PLAIN:
+    del globals()[_name]
+del _name
+
+
+def __getattr__(name):
+    fn = _PLAIN.get(name)
+    if fn is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    with _LOCK:
+        kernel = globals().get(name)
+        if kernel is None:
+            kernel = globals()[name] = jit_sig(BEHAVIOUR_SIG)(fn)
+    return kernel
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_PLAIN))

@@ -213,6 +213,21 @@ def _find() -> list[_Found]:
     found: list[_Found] = []
     seen: set[str] = set()
     for dist in metadata.distributions():
+        # Cheap first: the name from the dist-info folder's name (what the standard
+        # library's entry_points() deduplicates by) and entry_points.txt as text. Parsing
+        # every distribution's METADATA for its name and version cost ~0.1 s per command
+        # (benchmarks/README.md, start-up); only a distribution naming the group needs it.
+        fast_key = _normalise(getattr(dist, "_normalized_name", None) or "")
+        if fast_key:
+            if fast_key in seen:
+                continue
+            try:
+                text = dist.read_text("entry_points.txt") or ""
+            except Exception:  # unreadable: the full path below reports it
+                text = ENTRY_POINT_GROUP
+            if ENTRY_POINT_GROUP not in text:
+                seen.add(fast_key)
+                continue
         try:
             dist_name = dist.metadata["Name"] or ""
             version = dist.version or ""

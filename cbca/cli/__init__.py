@@ -124,11 +124,14 @@ def _root(
 
 def main() -> None:
     """Console entry point: a bug in cbca exits 3 with one line (traceback with --debug)."""
+    pause_gc()
     try:
         app()
+    except SystemExit as e:
+        code = e.code
     except KeyboardInterrupt:
         _err("cbca: interrupted")
-        sys.exit(130)
+        code = 130
     except Exception as e:  # noqa: BLE001 - anything typer did not handle is a bug of cbca
         if "--debug" in sys.argv:
             import traceback
@@ -138,7 +141,61 @@ def main() -> None:
             f"cbca: internal error: {type(e).__name__}: {e} (this is a bug in cbca; run with "
             "--debug for the traceback)"
         )
-        sys.exit(3)
+        code = 3
+    else:
+        code = 0
+    _exit(code)
+
+
+def pause_gc() -> None:
+    """No cyclic garbage collection while the command starts: importing numba and loading
+    the core allocate ~10^5 long-lived objects, and the collector's passes over them were
+    ~10 % of a warm ``cbca run`` (benchmarks/README.md, start-up). :func:`resume_gc` turns
+    it back on once the work starts (the first scenario done, a sweep, a compile); forked
+    worker processes start with it on."""
+    import gc
+    import os
+
+    if gc.isenabled():
+        gc.disable()
+        if hasattr(os, "register_at_fork"):
+            os.register_at_fork(after_in_child=gc.enable)
+
+
+def resume_gc() -> None:
+    import gc
+
+    gc.enable()
+
+
+def _exit(code) -> None:
+    """Leave as ``sys.exit(code)`` would, without tearing the interpreter down.
+
+    Non-daemon threads are joined and the atexit handlers run (streams, recordings, process
+    pools are flushed and closed as usual); only the interpreter's own finalisation is
+    skipped: freeing every module and numba's LLVM objects one by one took 0.3 s of a warm
+    ``cbca run`` (benchmarks/README.md, start-up).
+    """
+    import atexit
+    import os
+    import threading
+
+    if code is None:
+        code = 0
+    elif not isinstance(code, int):
+        _err(str(code))
+        code = 1
+    try:
+        shutdown = getattr(threading, "_shutdown", None)
+        if shutdown is not None:
+            shutdown()
+        atexit._run_exitfuncs()
+        for stream in (sys.stdout, sys.stderr):
+            if stream is not None:
+                stream.flush()
+    except BaseException:  # noqa: BLE001 - then the ordinary way out
+        sys.exit(code)
+    os._exit(code)
 
 
 # the commands register themselves on ``app`` when imported, in this order

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from cbca.cli import app
+from cbca.cli import app, resume_gc
 from cbca.cli.common import FilesArg, QuietOpt, _err, _err_safe
 
 
@@ -100,12 +100,17 @@ def run(
         with output.Progress(enabled=show_progress, total=len(paths)) as show:
 
             def on_event(ev) -> None:
+                if ev.kind not in ("warning", "compiling", "start"):
+                    resume_gc()  # start-up is over (cbca.cli.pause_gc)
                 if ev.kind == "warning":
                     _err_safe(f"warning: {ev.file}: {ev.message}")
                 else:
                     show.event(ev)
 
+            if jobs > 1:
+                resume_gc()
             if paths and cli_support.core_cache_cold():
+                resume_gc()  # compiling makes much cyclic garbage
                 show.compiling()
                 runner.warm_up()
             result = runner.run_files(paths, opts, jobs=jobs, on_event=on_event)

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from cbca.cli import app
+from cbca.cli import app, resume_gc
 from cbca.cli.common import _err
 
 
@@ -156,6 +156,7 @@ def sweep(
     2 bad input (spec, scenario, scheduler, an output that cannot be written); 3 an internal
     error of cbca; 130 interrupted.
     """
+    resume_gc()  # a sweep is long and makes garbage (cbca.cli.pause_gc)
     options = dict(
         grid=list(grid or []),
         random=list(random or []),

@@ -23,6 +23,85 @@ warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning)
 OPTIONS = {"cache": True, "fastmath": False, "error_model": "numpy", "nogil": True}
 
 
+def _lighter_cache_loads():
+    """Load cached overloads without first installing every lowering numba has.
+
+    numba's ``Cache.load_overload`` refreshes the target context before each load, which
+    imports and installs all of numba's implementation modules (``numba.np.*``,
+    ``numba.cpython.*``, typed containers, ...) and through ``numba.np.arraymath`` imports
+    ``scipy.linalg`` to see whether BLAS is there: ~0.5 s of a warm ``cbca run`` whose
+    simulation takes 0.03 s (benchmarks/README.md, start-up). A cached overload is machine
+    code; to link it, the process needs the symbols its code calls: numba's C helpers and
+    C maths (installed when the target context is made), the NRT (initialised here, as the
+    refresh would) and the hash secret (``numba.cpython.hashing``, imported here); parallel
+    kernels add theirs in their cached ``reload_init``. Everything else waits until
+    something is compiled: a compile refreshes the contexts itself (numba's CompilerBase).
+
+    When a cached overload's environment names ``numba.np.arraymath`` (the core's
+    ``np.sum``), that module is imported with a BLAS check that looks for scipy's
+    ``cython_blas`` file instead of importing ``scipy.linalg`` (the same answer on a sane
+    install; BLAS-using code still calls numba's own check when it compiles).
+    """
+    from numba.core import caching
+    from numba.core.runtime import nrt
+
+    if getattr(caching.Cache.load_overload, "_cbca", False):
+        return
+    state = {"ready": False}
+
+    def prepare(target_context):
+        nrt.rtsys.initialize(target_context)
+        import numba.cpython.hashing  # noqa: F401 (adds the _numba_hashsecret_ symbols)
+
+        _import_arraymath()
+        state["ready"] = True
+
+    def load_overload(self, sig, target_context):
+        if not state["ready"]:
+            prepare(target_context)
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+
+    load_overload._cbca = True
+    caching.Cache.load_overload = load_overload
+
+
+def _import_arraymath():
+    import importlib.util
+    import os
+    import sys
+
+    if "numba.np.arraymath" in sys.modules:
+        return
+    from numba.np import linalg
+
+    def blas_file():
+        # what numba.np.linalg.ensure_blas answers, without importing scipy.linalg
+        try:
+            spec = importlib.util.find_spec("scipy")
+        except (ImportError, ValueError):
+            spec = None
+        if spec is None or not spec.submodule_search_locations:
+            raise ImportError("scipy 0.16+ is required for linear algebra")
+        folder = os.path.join(list(spec.submodule_search_locations)[0], "linalg")
+        try:
+            names = os.listdir(folder)
+        except OSError:
+            names = []
+        if not any(n.startswith("cython_blas.") for n in names):
+            raise ImportError("scipy 0.16+ is required for linear algebra")
+
+    real = linalg.ensure_blas
+    linalg.ensure_blas = blas_file
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        linalg.ensure_blas = real
+
+
+_lighter_cache_loads()
+
+
 def jit(fn=None, **overrides):
     """``numba.njit`` with the core's options (lazy compilation)."""
     opts = {**OPTIONS, **overrides}

@@ -16,13 +16,14 @@ import math
 
 from cbca.core._jit import jit
 from cbca.core.geometry import hermite, hermite_basis, hermite_basis_ds, hermite_basis_ds2
-
-KIND_HARMONIC = 0
-KIND_SPLINE = 1
-HARMONIC_HEAD = 8  # kind, K, c(3), v0(3)
-HARMONIC_TERM = 7  # w, a(3), b(3)
-SPLINE_HEAD = 2
-SPLINE_KNOT = 7  # t, p(3), q(3)
+from cbca.core.rows import (  # noqa: F401 (re-exported: the row format's constants)
+    HARMONIC_HEAD,
+    HARMONIC_TERM,
+    KIND_HARMONIC,
+    KIND_SPLINE,
+    SPLINE_HEAD,
+    SPLINE_KNOT,
+)
 
 
 @jit(_nrt=False)
