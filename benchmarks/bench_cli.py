@@ -56,6 +56,21 @@ print(json.dumps({"laps": laps, "loads": loads, "sim": sim}))
 """
 
 
+#: The floor of any warm start that runs numba code: import numba and load one trivial
+#: cache=True function from numba's cache (argv[1] "cbca": with cbca.core._jit's lighter
+#: cache loads installed first). Run from a scratch folder, which holds the function.
+FLOOR = r"""
+import sys
+if sys.argv[1:] == ["cbca"]:
+    import cbca.core._jit
+import numba
+@numba.njit("f8(f8)", cache=True)
+def f(x):
+    return x + 1.0
+f(1.0)
+"""
+
+
 def cbca() -> list[str]:
     exe = shutil.which("cbca", path=str(Path(sys.executable).parent)) or shutil.which("cbca")
     return [exe] if exe else [sys.executable, "-m", "cbca.cli"]
@@ -122,6 +137,20 @@ def main() -> None:
         ("cbca run 4.6.1 --no-record, warm cache", *wall(run, env, n), "<= 0.6 s"),
         ("  of which the simulation", sim, sim, "reported"),
     ]
+    with tempfile.TemporaryDirectory() as d:
+        script = Path(d) / "floor.py"
+        script.write_text(FLOOR)
+        floor_env = dict(env, NUMBA_CACHE_DIR=str(Path(d) / "cache"))
+        for variant, label in (([], "numba"), (["cbca"], "cbca's loads")):
+            cmd = [sys.executable, str(script), *variant]
+            wall(cmd, floor_env, 1)  # fill the cache
+            rows.append(
+                (
+                    f"floor: 1 cached function ({label})",
+                    *wall(cmd, floor_env, n),
+                    "reported",
+                )
+            )
     if not args.quick:
         with tempfile.TemporaryDirectory() as d:
             cold_env = dict(env, NUMBA_CACHE_DIR=d)

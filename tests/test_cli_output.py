@@ -477,6 +477,38 @@ def _modules_after(code: str) -> set[str]:
     return set(out.split())
 
 
+def test_validate_does_not_import_numba():
+    """Validation is pure Python: `cbca validate` <= 0.4 s needs numba left unimported
+    (benchmarks/README.md, start-up)."""
+    code = (
+        "import sys\nsys.argv = ['cbca', 'validate', 'scenarios/paper-4.6.1-noncooperative.toml']"
+        "\nfrom cbca.cli import main\ntry:\n    main()\nexcept SystemExit:\n    pass"
+    )
+    mods = _modules_after(code)
+    assert "cbca.scenario" in mods  # it did validate
+    assert "numba" not in mods
+    assert "scipy.linalg" not in mods
+
+
+def test_a_run_loads_only_what_it_needs():
+    """A run of two built-in behaviours: their kernels only, and numba's cached loads do
+    not import scipy.linalg (cbca.core._jit, cbca.behaviours.kernels)."""
+    code = (
+        "from cbca.scenario import load\nfrom cbca.api import simulate\n"
+        "sc = load('scenarios/paper-4.6.1-noncooperative.toml')\n"
+        "simulate(sc.agents, 1.0, sc.dt)\n"
+        "from cbca.behaviours import kernels\n"
+        "print(' '.join('kernel:' + k for k in kernels.__dict__ if k in kernels._PLAIN))"
+    )
+    mods = _modules_after(code)
+    assert "cbca.core.simulate" in mods
+    assert "scipy.linalg" not in mods
+    assert {m for m in mods if m.startswith("kernel:")} == {
+        "kernel:trajectory_kinematic",
+        "kernel:idle",
+    }
+
+
 def test_commands_parse_their_options_without_pydantic():
     """typer's per-parameter pydantic adapters (and the pydantic import) are not needed for
     cbca's plain option types: a large share of start-up."""

@@ -123,8 +123,15 @@ def _root(
 
 
 def main() -> None:
-    """Console entry point: a bug in cbca exits 3 with one line (traceback with --debug)."""
-    pause_gc()
+    """Console entry point: a bug in cbca exits 3 with one line (traceback with --debug).
+
+    Run as the ``cbca`` command (or ``python -m cbca``), it owns the process: no garbage
+    collection during start-up and no interpreter teardown at the end (:func:`pause_gc`,
+    :func:`_exit`). Called from Python code it ends, as before, with SystemExit.
+    """
+    owner = _owns_process()
+    if owner:
+        pause_gc()
     try:
         app()
     except SystemExit as e:
@@ -144,7 +151,22 @@ def main() -> None:
         code = 3
     else:
         code = 0
-    _exit(code)
+    if owner:
+        _exit(code)
+    sys.exit(code)
+
+
+def _owns_process() -> bool:
+    """Whether this process is the ``cbca`` command: its __main__ is the console script,
+    ``cbca.__main__`` or ``cbca.cli.__main__``."""
+    import os
+
+    top = sys.modules.get("__main__")
+    spec = getattr(top, "__spec__", None)
+    if spec is not None and spec.name in ("cbca.__main__", "cbca.cli.__main__"):
+        return True
+    name = os.path.basename(str(getattr(top, "__file__", "") or ""))
+    return os.path.splitext(name)[0] in ("cbca", "cbca-script")
 
 
 def pause_gc() -> None:
