@@ -35,7 +35,8 @@ def lap(name, t=[t0]):
     now = time.perf_counter(); laps[name] = now - t[0]; t[0] = now
 import typer, cbca.cli; lap("typer + cbca.cli")
 import numba; lap("import numba")
-from numba.core import caching
+import cbca.core._jit; lap("import cbca.core._jit")
+from numba.core import caching  # hooked after cbca.core._jit has installed its lighter load
 loads = []
 orig = caching.Cache.load_overload
 def timed(self, sig, ctx):
@@ -52,6 +53,21 @@ t = time.perf_counter(); simulate(scn.agents, scn.duration, scn.dt, record_every
 sim = time.perf_counter() - t
 runner.evaluate(scn, res); lap("second simulate + checks")
 print(json.dumps({"laps": laps, "loads": loads, "sim": sim}))
+"""
+
+
+#: The floor of any warm start that runs numba code: import numba and load one trivial
+#: cache=True function from numba's cache (argv[1] "cbca": with cbca.core._jit's lighter
+#: cache loads installed first). Run from a scratch folder, which holds the function.
+FLOOR = r"""
+import sys
+if sys.argv[1:] == ["cbca"]:
+    import cbca.core._jit
+import numba
+@numba.njit("f8(f8)", cache=True)
+def f(x):
+    return x + 1.0
+f(1.0)
 """
 
 
@@ -121,6 +137,20 @@ def main() -> None:
         ("cbca run 4.6.1 --no-record, warm cache", *wall(run, env, n), "<= 0.6 s"),
         ("  of which the simulation", sim, sim, "reported"),
     ]
+    with tempfile.TemporaryDirectory() as d:
+        script = Path(d) / "floor.py"
+        script.write_text(FLOOR)
+        floor_env = dict(env, NUMBA_CACHE_DIR=str(Path(d) / "cache"))
+        for variant, label in (([], "numba"), (["cbca"], "cbca's loads")):
+            cmd = [sys.executable, str(script), *variant]
+            wall(cmd, floor_env, 1)  # fill the cache
+            rows.append(
+                (
+                    f"floor: 1 cached function ({label})",
+                    *wall(cmd, floor_env, n),
+                    "reported",
+                )
+            )
     if not args.quick:
         with tempfile.TemporaryDirectory() as d:
             cold_env = dict(env, NUMBA_CACHE_DIR=d)
@@ -138,7 +168,7 @@ def main() -> None:
         first, rest = loads[0], loads[1:]
         print(
             f"  numba cache loads: {len(loads)} overloads; the first ({first[0]}) "
-            f"{first[1]:.3f} s (numba sets up its CPU target then), the other "
+            f"{first[1]:.3f} s (numba sets up its CPU target and NRT then), the other "
             f"{len(rest)} {sum(t for _, t in rest):.3f} s"
         )
         print("    " + ", ".join(name for name, _ in loads))
