@@ -36,7 +36,7 @@ def lap(name, t=[t0]):
 import typer, cbca.cli; lap("typer + cbca.cli")
 import numba; lap("import numba")
 import cbca.core._jit; lap("import cbca.core._jit")
-from numba.core import caching  # hooked after cbca.core._jit has installed its lighter load
+from numba.core import caching
 loads = []
 orig = caching.Cache.load_overload
 def timed(self, sig, ctx):
@@ -57,12 +57,8 @@ print(json.dumps({"laps": laps, "loads": loads, "sim": sim}))
 
 
 #: The floor of any warm start that runs numba code: import numba and load one trivial
-#: cache=True function from numba's cache (argv[1] "cbca": with cbca.core._jit's lighter
-#: cache loads installed first). Run from a scratch folder, which holds the function.
+#: cache=True function from numba's cache. Run from a scratch folder, which holds it.
 FLOOR = r"""
-import sys
-if sys.argv[1:] == ["cbca"]:
-    import cbca.core._jit
 import numba
 @numba.njit("f8(f8)", cache=True)
 def f(x):
@@ -141,16 +137,11 @@ def main() -> None:
         script = Path(d) / "floor.py"
         script.write_text(FLOOR)
         floor_env = dict(env, NUMBA_CACHE_DIR=str(Path(d) / "cache"))
-        for variant, label in (([], "numba"), (["cbca"], "cbca's loads")):
-            cmd = [sys.executable, str(script), *variant]
-            wall(cmd, floor_env, 1)  # fill the cache
-            rows.append(
-                (
-                    f"floor: 1 cached function ({label})",
-                    *wall(cmd, floor_env, n),
-                    "reported",
-                )
-            )
+        cmd = [sys.executable, str(script)]
+        wall(cmd, floor_env, 1)  # fill the cache
+        rows.append(
+            ("floor: import numba, load 1 cached function", *wall(cmd, floor_env, n), "reported")
+        )
     if not args.quick:
         with tempfile.TemporaryDirectory() as d:
             cold_env = dict(env, NUMBA_CACHE_DIR=d)

@@ -491,8 +491,8 @@ def test_validate_does_not_import_numba():
 
 
 def test_a_run_loads_only_what_it_needs():
-    """A run of two built-in behaviours: their kernels only, and numba's cached loads do
-    not import scipy.linalg (cbca.core._jit, cbca.behaviours.kernels)."""
+    """A run of two built-in behaviours compiles or loads their kernels only
+    (cbca.behaviours.kernels)."""
     code = (
         "from cbca.scenario import load\nfrom cbca.api import simulate\n"
         "sc = load('scenarios/paper-4.6.1-noncooperative.toml')\n"
@@ -502,7 +502,6 @@ def test_a_run_loads_only_what_it_needs():
     )
     mods = _modules_after(code)
     assert "cbca.core.simulate" in mods
-    assert "scipy.linalg" not in mods
     assert {m for m in mods if m.startswith("kernel:")} == {
         "kernel:trajectory_kinematic",
         "kernel:idle",
