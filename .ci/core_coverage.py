@@ -8,7 +8,7 @@ import glob
 import numpy as np
 
 from cbca.api import simulate, simulate_batch
-from cbca.api.examples import circle_swap, example_461, example_462
+from cbca.api.examples import circle_swap, crowd_swap, example_461, example_462
 from cbca.scenario import load
 
 
@@ -22,6 +22,16 @@ def main() -> None:
     simulate(example_461("chapter"), 20.0, 1e-2)  # the first encounter
     simulate(example_462("corrected"), 12.0, 1e-2)  # (4.24) switches
     simulate(circle_swap(70), 0.3, 1e-2)  # above CELL_MIN_AGENTS: the cell grid
+    # scan sampling (cbca.core.scan): the guard's branches in a crowd with the neighbour
+    # lists, on two threads, 3D, and the summed law
+    simulate(crowd_swap(70), 3.0, 1e-2, threads=2)
+    crowd = crowd_swap(8)
+    for a in crowd:
+        a.position = (*a.position, 0.0)
+        a.velocity = (0.0, 0.0, 0.0)
+        a.desired = type(a.desired)((*a.desired.position, 0.0))
+    simulate(crowd, 12.0, 1e-2)
+    simulate(crowd_swap(10, combine="sum"), 6.0, 1e-2)
     agents = example_461()
     pos = np.array([[[20.0, 0.0], [-10.0, 0.0]], [[20.0, 0.0], [-10.0, 3.0]]])
     simulate_batch(agents, pos, duration=1.0, dt=1e-2)

@@ -65,8 +65,11 @@ def main(argv: list[str]) -> int:
     files = argv[2:] or sorted(glob.glob("scenarios/*.toml") + glob.glob("scenarios/sweeps/*.toml"))
     compared = differ = 0
     for f in files:
-        d = arrays(f)
         target = out / (pathlib.Path(f).stem + ".npz")
+        if mode == "compare" and not target.exists():
+            print(f"{f}: no saved arrays (a file newer than {out}), not compared")
+            continue
+        d = arrays(f)
         if mode == "save":
             out.mkdir(parents=True, exist_ok=True)
             np.savez(target, **d)

@@ -166,40 +166,74 @@ def staleness_sin(d, age, eta_y, r):
 
 
 @jit(_nrt=False)
+def _inside(px, py, lx, ly, hx, hy):
+    """Whether the unit vector p lies on the arc from l counter-clockwise to h (at most a
+    half circle)."""
+    return lx * py - ly * px >= 0.0 and px * hy - py * hx >= 0.0
+
+
+@jit(_nrt=False)
 def _cone2(i, x0, x1, trk_y, k, h, r, eta_y, age, s0, s1):
     """2D: the unit direction nearest (s0, s1) within pi/2 - phi_q of e_q for every held
-    sample q within h (an intersection of arcs, each at most a half circle: one arc);
-    (0, 0, False) when the arcs do not meet."""
+    sample q within h (an intersection of arcs, each at most a half circle: one arc, kept
+    as its two end vectors, no angles); (0, 0, False) when the arcs do not meet."""
     first = True
-    lo = 0.0
-    hi = 0.0
+    lx = 0.0
+    ly = 0.0
+    hx = 0.0
+    hy = 0.0
     for q in range(k):
         w0 = x0 - trk_y[i, q, 0]
         w1 = x1 - trk_y[i, q, 1]
         d = math.sqrt(w0 * w0 + w1 * w1)
         if d > h or d == 0.0:
             continue
-        a = 0.5 * math.pi - math.asin(staleness_sin(d, age, eta_y, r))
-        th = math.atan2(w1, w0)
+        e0 = w0 / d
+        e1 = w1 / d
+        ca = staleness_sin(d, age, eta_y, r)  # cos(pi/2 - phi) = sin(phi)
+        sa = math.sqrt(max(0.0, 1.0 - ca * ca))
+        # the arc's ends: e_q turned by -(pi/2 - phi) and +(pi/2 - phi)
+        al = ca * e0 + sa * e1
+        bl = ca * e1 - sa * e0
+        ah = ca * e0 - sa * e1
+        bh = ca * e1 + sa * e0
         if first:
-            lo = th - a
-            hi = th + a
+            lx, ly, hx, hy = al, bl, ah, bh
             first = False
+            continue
+        if _inside(al, bl, lx, ly, hx, hy):
+            nlx, nly = al, bl
+        elif _inside(lx, ly, al, bl, ah, bh):
+            nlx, nly = lx, ly
         else:
-            mid = 0.5 * (lo + hi)
-            th = mid + ((th - mid + math.pi) % (2.0 * math.pi) - math.pi)
-            lo = max(lo, th - a)
-            hi = min(hi, th + a)
-            if lo > hi:
-                return 0.0, 0.0, False
+            return 0.0, 0.0, False
+        if _inside(ah, bh, lx, ly, hx, hy):
+            nhx, nhy = ah, bh
+        elif _inside(hx, hy, al, bl, ah, bh):
+            nhx, nhy = hx, hy
+        else:
+            return 0.0, 0.0, False
+        if nlx * nhy - nly * nhx < 0.0:
+            return 0.0, 0.0, False  # the ends crossed: the arcs met in two points at most
+        lx, ly, hx, hy = nlx, nly, nhx, nhy
     if first:
         return 0.0, 0.0, False
-    mid = 0.5 * (lo + hi)
-    ang = mid
-    if s0 != 0.0 or s1 != 0.0:
-        ang = math.atan2(s1, s0)
-        ang = min(hi, max(lo, mid + ((ang - mid + math.pi) % (2.0 * math.pi) - math.pi)))
-    return math.cos(ang), math.sin(ang), True
+    ns = math.sqrt(s0 * s0 + s1 * s1)
+    if ns > 0.0:
+        c0 = s0 / ns
+        c1 = s1 / ns
+        if _inside(c0, c1, lx, ly, hx, hy):
+            return c0, c1, True
+        # outside the arc: its nearer end
+        if c0 * lx + c1 * ly >= c0 * hx + c1 * hy:
+            return lx, ly, True
+        return hx, hy, True
+    mx = lx + hx
+    my = ly + hy
+    nm = math.sqrt(mx * mx + my * my)
+    if nm == 0.0:
+        return lx, ly, True
+    return mx / nm, my / nm, True
 
 
 @jit(_nrt=False)

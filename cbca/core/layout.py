@@ -239,3 +239,12 @@ class PairRows(NamedTuple):
     q0: np.ndarray
     p1: np.ndarray
     q1: np.ndarray
+
+
+class NeighbourLists(NamedTuple):
+    """Every agent's neighbours within a reach, built now and then (cbca.core.pairs)."""
+
+    start: np.ndarray  # (N + 1,) int64: agent a's neighbours are nbr[start[a]:start[a+1]]
+    nbr: np.ndarray  # (cap,) int64
+    X_at: np.ndarray  # (N, n) the positions they were built at
+    state: np.ndarray  # (4,): entries, reach (m), builds, valid (1: they fit)

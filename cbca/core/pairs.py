@@ -20,7 +20,17 @@ import numpy as np
 
 from cbca.core._jit import jit
 from cbca.core.geometry import closest_approach, end_minimum, minimum_at_an_end
-from cbca.core.layout import AS_MAX_SPEED, N_PR, PR_D, PR_R, PR_RBAR, PR_REG, PR_T, PairRows
+from cbca.core.layout import (
+    AS_MAX_SPEED,
+    N_PR,
+    PR_D,
+    PR_R,
+    PR_RBAR,
+    PR_REG,
+    PR_T,
+    NeighbourLists,
+    PairRows,
+)
 from cbca.core.record import log_region
 
 CELL_MIN_AGENTS = 64  # above this many agents, pair minima use a cell grid
@@ -127,9 +137,9 @@ def build_grid(X, n, cut, pr):
 
 
 @jit(_nrt=False)
-def _neighbours(a_, X, n, far2, pr):
-    """The agents b_ > a_ in a_'s cell and the adjacent ones, within far of a_, into
-    pr.cand; returns how many."""
+def _neighbours(a_, X, n, far2, pr, above=1):
+    """The agents b_ > a_ (every b_ != a_ when ``above`` is not 1) in a_'s cell and the
+    adjacent ones, within far of a_, into pr.cand; returns how many."""
     nc = 0
     Hs = pr.count.shape[0]
     zr = 1 if n == 3 else 0
@@ -143,7 +153,7 @@ def _neighbours(a_, X, n, far2, pr):
                 for m2 in range(pr.start[h], pr.start[h + 1]):
                     b_ = pr.order[m2]
                     if (
-                        b_ <= a_
+                        (b_ <= a_ if above == 1 else b_ == a_)
                         or pr.cij[b_, 0] != jx
                         or pr.cij[b_, 1] != jy
                         or pr.cij[b_, 2] != jz
@@ -194,14 +204,110 @@ def pair_minima(s, tc, dt, n_steps, cut, X, prevX, K1X, prevQ, stats, pr, tables
         else:
             nc = _neighbours(a_, X, n, far2, pr)
         for mc in range(nc):
-            b_ = pr.cand[mc]
-            p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
-            vsum = stats[a_, AS_MAX_SPEED] + stats[b_, AS_MAX_SPEED]
-            if s <= pr.skip_to[p] and vsum == pr.skip_v[p]:
-                continue  # settled in advance (below), the speeds as then
-            if _settled(s, tc, dt, n_steps, n, a_, b_, p, vsum, X, prevX, K1X, prevQ, pr):
+            _pair(s, tc, dt, n_steps, n, a_, pr.cand[mc], X, prevX, K1X, prevQ, stats, pr,
+                  tables, counts, row)  # fmt: skip
+
+
+@jit(_nrt=False, inline="always")
+def _pair(s, tc, dt, n_steps, n, a_, b_, X, prevX, K1X, prevQ, stats, pr, tables, counts, row):
+    """The step that ended at tc for the pair (a_, b_), a_ < b_: skipped while settled in
+    advance, settled by the bound of :func:`_settled`, or its closest approach."""
+    N = X.shape[0]
+    p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
+    vsum = stats[a_, AS_MAX_SPEED] + stats[b_, AS_MAX_SPEED]
+    if s <= pr.skip_to[p] and vsum == pr.skip_v[p]:
+        return  # settled in advance (below), the speeds as then
+    if _settled(s, tc, dt, n_steps, n, a_, b_, p, vsum, X, prevX, K1X, prevQ, pr):
+        return
+    _pair_step(p, a_, b_, tc, dt, n, prevX, prevQ, X, K1X, pr, tables, counts, row)
+
+
+# ---- neighbour lists (scan sampling's step loop, cbca.core.scan) ----
+#
+# A crowd's step loop looks up every agent's neighbours twice a step (sweeps and pair
+# minima). Instead of binning everyone into the cell grid each step, the lists of the
+# agents within ``reach`` = cut + skin of each agent are built from the grid now and then
+# (a Verlet list): while no agent has moved more than (skin - margin)/2 since, every pair
+# within cut + margin is on them.
+
+
+@jit
+def new_lists(N, n, cap):
+    """Empty neighbour lists: ``start`` (N + 1) and ``nbr`` (cap) in CSR form, the
+    positions at the last build ``X_at`` (N, n), and ``state``: [entries, reach, builds,
+    valid (1/0)]."""
+    return NeighbourLists(
+        np.zeros(N + 1, dtype=np.int64),
+        np.zeros(max(cap, 1), dtype=np.int64),
+        np.zeros((N, n)),
+        np.zeros(4),
+    )
+
+
+@jit(_nrt=False)
+def build_lists(X, n, reach, pr, nl):
+    """Every agent's neighbours within ``reach`` at X (from a grid of side ``reach``), in
+    the grid's order; the lists become invalid when they do not fit (the caller looks
+    agents up in the grid instead until the next build)."""
+    N = X.shape[0]
+    build_grid(X, n, reach, pr)
+    cap = nl.nbr.shape[0]
+    m = 0
+    for a_ in range(N):
+        nl.start[a_] = m
+        nc = _neighbours(a_, X, n, reach * reach, pr, -1)
+        for k in range(nc):
+            if m < cap:
+                nl.nbr[m] = pr.cand[k]
+            m += 1
+        for c in range(n):
+            nl.X_at[a_, c] = X[a_, c]
+    nl.start[N] = m
+    nl.state[0] = m
+    nl.state[1] = reach
+    nl.state[2] += 1
+    nl.state[3] = 1.0 if m <= cap else 0.0
+
+
+@jit(_nrt=False)
+def moved_since_build(X, n, nl):
+    """The largest distance any agent has moved since the lists were built."""
+    N = X.shape[0]
+    d2 = 0.0
+    for i in range(N):
+        e = 0.0
+        for c in range(n):
+            dd = X[i, c] - nl.X_at[i, c]
+            e += dd * dd
+        d2 = max(d2, e)
+    return math.sqrt(d2)
+
+
+@jit(_nrt=False, inline="always")
+def pair_minima_listed(s, tc, dt, n_steps, cut, X, prevX, K1X, prevQ, stats, pr, nl, tables,
+                       counts, row):  # fmt: skip
+    """:func:`pair_minima` over the pairs on the neighbour lists (valid, and complete for
+    the pairs within ``far`` of :func:`pair_minima`: reach - 2 * moved >= far), else the
+    grid's :func:`pair_minima` itself."""
+    N = X.shape[0]
+    n = X.shape[1]
+    far2 = _far_reach(N, n, cut, dt, K1X, prevQ)
+    room = nl.state[1] - 2.0 * moved_since_build(X, n, nl)
+    if nl.state[3] < 0.5 or room * room < far2:
+        pair_minima(s, tc, dt, n_steps, cut, X, prevX, K1X, prevQ, stats, pr, tables, counts,
+                    row)  # fmt: skip
+        return
+    for a_ in range(N):
+        for m in range(nl.start[a_], nl.start[a_ + 1]):
+            b_ = nl.nbr[m]
+            if b_ <= a_:
                 continue
-            _pair_step(p, a_, b_, tc, dt, n, prevX, prevQ, X, K1X, pr, tables, counts, row)
+            dd = (X[a_, 0] - X[b_, 0]) ** 2 + (X[a_, 1] - X[b_, 1]) ** 2
+            if n == 3:
+                dd += (X[a_, 2] - X[b_, 2]) ** 2
+            if dd <= far2:
+                _pair(s, tc, dt, n_steps, n, a_, b_, X, prevX, K1X, prevQ, stats, pr, tables,
+                      counts, row)  # fmt: skip
 
 
 @jit(_nrt=False, inline="always")

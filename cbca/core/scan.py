@@ -77,7 +77,16 @@ from cbca.core.layout import (
     STATUS_OK,
     T_OBS,
 )
-from cbca.core.pairs import CELL_MIN_AGENTS, build_grid, cell_hash, new_pairs, pair_minima
+from cbca.core.pairs import (
+    CELL_MIN_AGENTS,
+    build_lists,
+    cell_hash,
+    moved_since_build,
+    new_lists,
+    new_pairs,
+    pair_minima,
+    pair_minima_listed,
+)
 from cbca.core.record import (
     AUX_45,
     AUX_COINC,
@@ -102,7 +111,7 @@ from cbca.core.simulate import (
     _new_stats,
     _thresholds,
 )
-from cbca.core.trajectory import desired_cached, desired_pairs
+from cbca.core.trajectory import desired3_pair, desired_cached
 
 __all__ = ["CONTROL_LEN", "simulate_scan"]
 
@@ -166,6 +175,16 @@ def _sweep_cut(kind, SP):
 
 
 @jit(_nrt=False)
+def _fastest(speed_limit):
+    """The largest finite speed limit of the run (10 m/s if none is finite)."""
+    v = 0.0
+    for i in range(speed_limit.shape[0]):
+        if speed_limit[i] < np.inf:
+            v = max(v, speed_limit[i])
+    return v if v > 0.0 else 10.0
+
+
+@jit(_nrt=False)
 def hold_steps(T, dt):
     """A hold of T seconds on the integration grid: rounded down to whole steps, at least
     one (T <= 0, "every step", is one)."""
@@ -175,12 +194,23 @@ def hold_steps(T, dt):
 
 
 @jit(_nrt=False)
-def _candidates(i, X, n, R2, pr, sw, grid):
-    """The agents j != i within sqrt(R2) of agent i at the state X, into sw.cand (in the
-    cell grid's order when ``grid``, else in index order); returns how many."""
+def _candidates(i, X, n, R2, pr, sw, grid, nl):
+    """The agents j != i within sqrt(R2) of agent i at the state X, into sw.cand: from the
+    neighbour lists when ``grid`` is 2 (they are complete for R), else from the cell grid
+    (built at X) when ``grid`` is 1, else all in index order; returns how many."""
     N = X.shape[0]
     nc = 0
-    if not grid:
+    if grid == 2:
+        for m in range(nl.start[i], nl.start[i + 1]):
+            j = nl.nbr[m]
+            dd = (X[i, 0] - X[j, 0]) ** 2 + (X[i, 1] - X[j, 1]) ** 2
+            if n == 3:
+                dd += (X[i, 2] - X[j, 2]) ** 2
+            if dd <= R2:
+                sw.cand[nc] = j
+                nc += 1
+        return nc
+    if grid == 0:
         for j in range(N):
             if j == i:
                 continue
@@ -214,7 +244,7 @@ def _candidates(i, X, n, R2, pr, sw, grid):
 
 
 @jit(_nrt=False)
-def sweep(i, s, tc, X, n, laws, law_slot, LP, SP, sw, pr, grid, tables, counts, row, dt):
+def sweep(i, s, tc, X, n, laws, law_slot, LP, SP, sw, pr, grid, nl, tables, counts, row, dt):
     """Observer i's sweep at step s (time tc, positions X): it holds every agent within R
     (4.8) and its next sweep comes after T_k of its law at the nearest distance (4.9),
     rounded down to whole steps. Logs one observation row (the nearest neighbour, whose
@@ -222,7 +252,7 @@ def sweep(i, s, tc, X, n, laws, law_slot, LP, SP, sw, pr, grid, tables, counts, 
     than the capacity K means: run again with a larger one)."""
     R_i = SP[i, SP_R]
     K = sw.trk_j.shape[1]
-    nc = _candidates(i, X, n, R_i * R_i, pr, sw, grid)
+    nc = _candidates(i, X, n, R_i * R_i, pr, sw, grid, nl)
     dn = R_i
     jn = -1
     k = 0
@@ -315,13 +345,18 @@ def _certify(tc, dt, X, n, ag, sw, cert_t, cert_obs, cert_oth, pair_rbar):
 
 
 @jit(_nrt=False)
-def _k1(lo, hi, strat, tc, ag, mo, sw):
-    """Stage 1 of the strategy agents strat[lo:hi] at the step's start: the switch of
-    (4.24) (decided first, as h_gamma does not depend on gamma), what the step keeps, and
-    k1."""
+def _strategy_steps(lo, hi, strat, s, tc, t1, dt, ag, mo, sw):
+    """The whole RK4 step of the strategy agents strat[lo:hi], agent by agent (a strategy
+    agent's derivative needs only its own state and its held samples): stage 1 at the
+    step's start with the switch of (4.24) decided first (h_gamma does not depend on
+    gamma; the old gamma is kept in ``sw.gnew`` for the log) and what the step keeps,
+    then its desired states at the step's midpoint and end, stages 2-4 and the update
+    into Xn, Vn."""
     n = mo.X.shape[1]
+    exact = s % TRIG_EXACT_EVERY == 0
     for m in range(lo, hi):
         i = strat[m]
+        combine = int(ag.SP[i, SP_COMBINE])
         x2 = mo.X[i, 2] if n == 3 else 0.0
         v2 = mo.V[i, 2] if n == 3 else 0.0
         tm, act, nS, br = terms_combined(
@@ -337,22 +372,21 @@ def _k1(lo, hi, strat, tc, ag, mo, sw):
             sw.ntrk,
             sw.trk_y,
             sw.none,
-            int(ag.SP[i, SP_COMBINE]),
+            combine,
             n,
         )
-        g = mo.gam[i]
+        sw.gnew[i] = mo.gam[i]
         if ag.SP[i, SP_DEADLOCK] > 0.5:
             hg = h_gamma(tm)
-            g = gamma_of(i, hg, act, ag.SP)
+            mo.gam[i] = gamma_of(i, hg, act, ag.SP)
             sw.hg[i] = hg
-        sw.gnew[i] = g
         mo.aux[i, AUX_UA] = tm[3]
         mo.aux[i, AUX_45] = feedforward_norm(tm)
         mo.aux[i, AUX_COINC] = tm[4]
         if nS >= 2:
             sw.stats[i, SS_CONE] += 1
             sw.stats[i, SS_BRAKE] += br
-        u0, u1, u2 = control(i, tm, g, mo.V[i, 0], mo.V[i, 1], v2, ag.SP)
+        u0, u1, u2 = control(i, tm, mo.gam[i], mo.V[i, 0], mo.V[i, 1], v2, ag.SP)
         for c in range(n):
             mo.KX[0, i, c] = mo.V[i, c]
             sw.XS[0, i, c] = mo.X[i, c]
@@ -361,16 +395,10 @@ def _k1(lo, hi, strat, tc, ag, mo, sw):
         mo.KV[0, i, 1] = u1
         if n == 3:
             mo.KV[0, i, 2] = u2
-
-
-@jit(_nrt=False)
-def _k234(lo, hi, strat, tc, t1, dt, ag, mo, sw):
-    """Stages 2-4 of the strategy agents strat[lo:hi] and their RK4 updates into Xn, Vn (a
-    strategy agent's derivative needs only its own state and its held samples)."""
-    n = mo.X.shape[1]
-    for m in range(lo, hi):
-        i = strat[m]
-        combine = int(ag.SP[i, SP_COMBINE])
+        # x_d at the step's midpoint and end (cbca.core.trajectory.desired_pairs, per agent)
+        desired3_pair(ag.TRJ[i], tc + 0.5 * dt, t1, mo.ROT[i], mo.TRIG[i], exact, mo.DC[i])
+        mo.DC[i, 9] = tc + 0.5 * dt
+        mo.DC[i, 19] = t1
         for st in range(1, 4):
             hp = stage_step(st, dt)
             ts = stage_time(st, tc, dt, t1)
@@ -413,27 +441,22 @@ def _k234(lo, hi, strat, tc, t1, dt, ag, mo, sw):
                 sw.VS[st, i, 2] = v2
                 mo.KX[st, i, 2] = v2
                 mo.KV[st, i, 2] = u2
+        K = mo.KX
+        Q = mo.KV
         for c in range(n):
-            K = mo.KX
-            Q = mo.KV
             mo.Xn[i, c] = rk4_sum(mo.X[i, c], dt, K[0, i, c], K[1, i, c], K[2, i, c], K[3, i, c])
             mo.Vn[i, c] = rk4_sum(mo.V[i, c], dt, Q[0, i, c], Q[1, i, c], Q[2, i, c], Q[3, i, c])
 
 
-# Every strategy agent's stages, in index order or in chunks over the processor's threads:
+# Every strategy agent's step, in index order or in chunks over the processor's threads:
 # the same per-agent code either way, so the arithmetic does not depend on the thread count.
 @jit(parallel=True)
-def _k1_parallel(n_chunks, strat, tc, ag, mo, sw):
+def _strategy_steps_parallel(n_chunks, strat, s, tc, t1, dt, ag, mo, sw):
     n_str = strat.shape[0]
     for c in numba.prange(n_chunks):
-        _k1(c * n_str // n_chunks, (c + 1) * n_str // n_chunks, strat, tc, ag, mo, sw)
-
-
-@jit(parallel=True)
-def _k234_parallel(n_chunks, strat, tc, t1, dt, ag, mo, sw):
-    n_str = strat.shape[0]
-    for c in numba.prange(n_chunks):
-        _k234(c * n_str // n_chunks, (c + 1) * n_str // n_chunks, strat, tc, t1, dt, ag, mo, sw)
+        lo = c * n_str // n_chunks
+        hi = (c + 1) * n_str // n_chunks
+        _strategy_steps(lo, hi, strat, s, tc, t1, dt, ag, mo, sw)
 
 
 @jit(_nrt=False, inline="always")
@@ -486,6 +509,8 @@ def _run_scan(
     pair_rbar,
     threads,
     strat,
+    nl,
+    skin,
 ):
     """The step loop of scan sampling (no allocation: every array is made by
     :func:`simulate_scan`); returns (status, its time, its agent, records written)."""
@@ -507,6 +532,9 @@ def _run_scan(
     n_str = strat.shape[0]
     n_beh = N - n_str
     grid = N > CELL_MIN_AGENTS
+    # lists rebuilt once someone moved (skin - margin)/2: then every pair within the pair
+    # minima's reach (cut + 8 dt v) is on them while v <= 1.25 x the fastest speed limit
+    margin = 10.0 * dt * _fastest(ag.speed_limit)
     K = sw.trk_j.shape[1]
     need_K = 0
 
@@ -527,16 +555,20 @@ def _run_scan(
                 status = STATUS_INTERRUPTED
                 status_t = tc
                 break
+        # ---- neighbour lists: rebuilt when someone may have come from beyond them ----
+        lookup = 0  # how sweeps find neighbours: 0 all agents, 1 the grid, 2 the lists
+        if grid:
+            moved = moved_since_build(X, n, nl)
+            if nl.state[2] == 0.0 or nl.state[3] < 0.5 or 2.0 * moved > skin - margin:
+                build_lists(X, n, cut + skin, pr, nl)  # (also the grid, side cut + skin)
+                moved = 0.0
+            lookup = 2 if nl.state[3] > 0.5 else 1
         # ---- sweeps due now (4.8), (4.9), and the certificate's test ----
-        built = False
         for m in range(n_str):
             i = strat[m]
             if sw.nxt[i] == s:
-                if grid and not built:
-                    build_grid(X, n, cut, pr)  # the cells of the state at tc
-                    built = True
-                k = sweep(i, s, tc, X, n, laws, ag.law_slot, ag.LP, ag.SP, sw, pr, grid,
-                          tables, counts, mo.row, dt)  # fmt: skip
+                k = sweep(i, s, tc, X, n, laws, ag.law_slot, ag.LP, ag.SP, sw, pr, lookup,
+                          nl, tables, counts, mo.row, dt)  # fmt: skip
                 if k > K:
                     need_K = max(need_K, k)
         if need_K > 0:
@@ -546,16 +578,16 @@ def _run_scan(
             break
         _certify(tc, dt, X, n, ag, sw, cert_t, cert_obs, cert_oth, pair_rbar)
 
-        # ---- stage 1 of everyone ----
+        # ---- every strategy agent's whole step (in parallel over threads if asked) ----
         if threads > 1:
-            _k1_parallel(threads, strat, tc, ag, mo, sw)
+            _strategy_steps_parallel(threads, strat, s, tc, t1, dt, ag, mo, sw)
         else:
-            _k1(0, n_str, strat, tc, ag, mo, sw)
-        for m in range(n_str):
+            _strategy_steps(0, n_str, strat, s, tc, t1, dt, ag, mo, sw)
+        for m in range(n_str):  # the switches of (4.24), logged in agent order
             i = strat[m]
             if sw.gnew[i] != mo.gam[i]:
-                mo.gam[i] = sw.gnew[i]
-                log_gamma(tables, counts, mo.row, tc, i, sw.hg[i], sw.gnew[i])
+                log_gamma(tables, counts, mo.row, tc, i, sw.hg[i], mo.gam[i])
+        # ---- the behaviour kernels' stage 1 over everyone's state ----
         if n_beh > 0:
             for i in range(N):
                 for c in range(n):
@@ -575,13 +607,17 @@ def _run_scan(
                     break
             if status != STATUS_OK:
                 break
-        # ---- after k1: the pair minima of the step that ended at tc, checks, records ----
-        if s > 0:
-            pair_minima(s, tc, dt, n_steps, cut, X, mo.prevX, mo.KX[0], mo.prevQ, stats, pr,
-                        tables, counts, mo.row)  # fmt: skip
+        # ---- after k1: statistics, the pair minima of the step that ended at tc, records
+        # (the statistics first: the pair minima's settling uses the largest speeds) ----
         log_coincidences(tc, N, n, X, kind, mo.aux, sw, tables, counts, mo.row)
         update_stats(tc, N, n, mo.KX[0], mo.KV[0], kind, mo.aux, stats, ag.speed_limit,
                      thr[0], thr[1])  # fmt: skip
+        if s > 0 and grid:
+            pair_minima_listed(s, tc, dt, n_steps, cut, X, mo.prevX, mo.KX[0], mo.prevQ,
+                               stats, pr, nl, tables, counts, mo.row)  # fmt: skip
+        elif s > 0:
+            pair_minima(s, tc, dt, n_steps, cut, X, mo.prevX, mo.KX[0], mo.prevQ, stats, pr,
+                        tables, counts, mo.row)  # fmt: skip
         if s == next_rec or s == n_steps:
             next_rec += record_every
             record_state(n_rec, tc, N, n, X, mo.KX[0], mo.KV[0], mo.aux, mo.gam, ag.TRJ,
@@ -590,14 +626,14 @@ def _run_scan(
         if s == n_steps:
             break
 
-        # ---- stages 2-4 and the update ----
-        desired_pairs(N, tc + 0.5 * dt, t1, ag.TRJ, mo.DC, mo.ROT, mo.TRIG,
-                      s % TRIG_EXACT_EVERY == 0)  # fmt: skip
-        if threads > 1:
-            _k234_parallel(threads, strat, tc, t1, dt, ag, mo, sw)
-        else:
-            _k234(0, n_str, strat, tc, t1, dt, ag, mo, sw)
+        # ---- the behaviour kernels' stages 2-4 over everyone's stage states ----
         if n_beh > 0:
+            for i in range(N):
+                if kind[i] != KIND_STRATEGY:
+                    desired3_pair(ag.TRJ[i], tc + 0.5 * dt, t1, mo.ROT[i], mo.TRIG[i],
+                                  s % TRIG_EXACT_EVERY == 0, mo.DC[i])  # fmt: skip
+                    mo.DC[i, 9] = tc + 0.5 * dt
+                    mo.DC[i, 19] = t1
             for st in range(1, 4):
                 hp = stage_step(st, dt)
                 ts = stage_time(st, tc, dt, t1)
@@ -748,6 +784,8 @@ def simulate_scan(
         pair_rbar,
         threads,
         np.flatnonzero(ag.kind == KIND_STRATEGY),
+        new_lists(N, n, min(N * (N - 1), 64 * N) if N > CELL_MIN_AGENTS else 1),
+        2.0 + 2.0 * 10.0 * dt * _fastest(ag.speed_limit),
     )
     return (
         status,
