@@ -160,8 +160,12 @@ def test_a_pair_alone_in_a_scan_crowd_is_covered_by_its_theorem_with_the_certifi
     # are the two-agent law throughout, so Theorem 4.3 covers it with the certificate
     s = crowd_swap(2, combine="sum")[0].strategy
     agents = [
-        Agent("a", (-10.0, 0.0), desired=SetPoint((10.0, 0.0)), strategy=s, behaviour=Cooperative()),
-        Agent("b", (10.0, 0.1), desired=SetPoint((-10.0, 0.1)), strategy=s, behaviour=Cooperative()),
+        Agent(
+            "a", (-10.0, 0.0), desired=SetPoint((10.0, 0.0)), strategy=s, behaviour=Cooperative()
+        ),
+        Agent(
+            "b", (10.0, 0.1), desired=SetPoint((-10.0, 0.1)), strategy=s, behaviour=Cooperative()
+        ),
         Agent("c", (0.0, 80.0), strategy=s, behaviour=Cooperative()),
     ]
     res = simulate(agents, 40.0, 1e-2, record_every=100)
