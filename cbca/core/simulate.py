@@ -102,9 +102,27 @@ CONTROL_LEN = 2
 __all__ = ["CELL_MIN_AGENTS", "simulate"]
 
 
+# Planes of the step loop's state block (one (N_PLANES, N, n) array): the per-agent state
+# and scratch arrays of one step are views of it, so that they share one shape and the
+# compiled loops index all of them with one offset per agent and component (separate
+# arrays give every one its own shape and stride: more live values, spilled in the loops).
+PL_X = 0  # positions at the step's start
+PL_V = 1  # velocities
+PL_XVS = 2  # 2 planes: stage positions, then velocities (behaviour entries)
+PL_XN = 4  # positions at the step's end (pass 2 writes its redone agents)
+PL_VN = 5
+PL_QN = 6  # velocity estimate at the step's end, for the Hermite paths
+PL_KX = 7  # 4 planes: RK4 stage derivatives, velocities ...
+PL_KV = 11  # 4 planes: ... and accelerations
+PL_PREVX = 15  # the previous step's start and k1 (pair minima)
+PL_PREVQ = 16
+N_PLANES = 17
+
+
 class Motion(NamedTuple):
     """The step loop's state and scratch arrays (allocated once per run)."""
 
+    B: np.ndarray  # (N_PLANES, N, n) the block the following (N, n) planes are views of
     X: np.ndarray  # (N, n) positions at the step's start
     V: np.ndarray  # (N, n) velocities
     XVs: np.ndarray  # (2, N, n) stage positions, then velocities (behaviour entries)
@@ -128,26 +146,59 @@ class Motion(NamedTuple):
     io: np.ndarray  # a behaviour entry's desired (3n), out (2n), params
 
 
+@jit(_nrt=False, inline="always")
+def _with_planes(B, mo):
+    """``mo`` with its state arrays as views of the block B, made where they are used: the
+    views then share B's shape in the compiled code (see N_PLANES)."""
+    return Motion(
+        B,
+        B[PL_X],
+        B[PL_V],
+        B[PL_XVS : PL_XVS + 2],
+        B[PL_XN],
+        B[PL_VN],
+        B[PL_QN],
+        B[PL_KX : PL_KX + 4],
+        B[PL_KV : PL_KV + 4],
+        B[PL_PREVX],
+        B[PL_PREVQ],
+        mo.DC,
+        mo.ROT,
+        mo.TRIG,
+        mo.aux,
+        mo.gam,
+        mo.pos,
+        mo.y3,
+        mo.row,
+        mo.kx,
+        mo.kv,
+        mo.io,
+    )
+
+
 @jit
 def _new_motion(X0, V0, TRJ, dt, n_bp):
     N = X0.shape[0]
     n = X0.shape[1]
-    X = X0.copy()
     kmax = 1
     for i in range(N):
         if int(TRJ[i, 0]) == KIND_HARMONIC:
             kmax = max(kmax, int(TRJ[i, 1]))
+    B = np.empty((N_PLANES, N, n))
+    B[PL_X] = X0
+    B[PL_V] = V0
     mo = Motion(
-        X,
-        V0.copy(),
-        np.empty((2, N, n)),
-        np.empty_like(X),
-        np.empty_like(X),
-        np.empty_like(X),
-        np.empty((4, N, n)),
-        np.empty((4, N, n)),
-        np.empty_like(X),
-        np.empty_like(X),
+        B,
+        B[PL_X],
+        B[PL_V],
+        B[PL_XVS : PL_XVS + 2],
+        B[PL_XN],
+        B[PL_VN],
+        B[PL_QN],
+        B[PL_KX : PL_KX + 4],
+        B[PL_KV : PL_KV + 4],
+        B[PL_PREVX],
+        B[PL_PREVQ],
         np.full((N, 20), np.nan),
         np.zeros((N, 4 * kmax)),
         np.zeros((N, 2 * kmax)),
@@ -495,6 +546,7 @@ def _run(
 ):
     """The step loop (no allocation, no reference counting: every array is made by
     :func:`simulate`); returns (status, its time, its agent, records written)."""
+    mo = _with_planes(mo.B, mo)
     N = mo.X.shape[0]
     n = mo.X.shape[1]
     kind = ag.kind
@@ -654,4 +706,14 @@ def simulate(
         tables,
         control,
     )
-    return (status, status_t, status_agent, n_rec, counts, pr.PR[:, 0:2].copy(), stats, mo.X, mo.V)
+    return (
+        status,
+        status_t,
+        status_agent,
+        n_rec,
+        counts,
+        pr.PR[:, 0:2].copy(),
+        stats,
+        mo.X.copy(),
+        mo.V.copy(),
+    )
