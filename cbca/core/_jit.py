@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import warnings
 
+import llvmlite.ir as llvmir
 import numba
 from numba import types
+from numba.core import cgutils
 from numba.core.errors import NumbaExperimentalFeatureWarning
 from numba.extending import intrinsic, typeof_impl
 
@@ -101,6 +103,33 @@ def ptr_at(typingctx, ptr, k):
         return builder.gep(args[0], [args[1]])
 
     return ptr(ptr, k), codegen
+
+
+if DISABLE_JIT:
+
+    def likely(cond):
+        """``cond`` itself (without the JIT there is no branch to hint)."""
+        return cond
+
+else:
+
+    @intrinsic
+    def likely(typingctx, cond):
+        """``cond``, marked as usually true (``llvm.expect``) for the compiler: a branch on it
+        then stays a branch. Without the hint LLVM may turn ``a if cond else b / c`` into a
+        select that always divides, which puts the division on the chain of dependent
+        operations even when it is not needed (see tracking.saturation_gain)."""
+        if not isinstance(cond, types.Boolean):
+            return None
+
+        def codegen(context, builder, sig, args):
+            i1 = llvmir.IntType(1)
+            fn = cgutils.get_or_insert_function(
+                builder.module, llvmir.FunctionType(i1, [i1, i1]), "llvm.expect.i1"
+            )
+            return builder.call(fn, [args[0], llvmir.Constant(i1, 1)])
+
+        return types.boolean(cond), codegen
 
 
 class FunctionRef(numba.types.WrapperAddressProtocol):

@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import math
 
-from cbca.core._jit import jit
+from cbca.core._jit import jit, likely
 
 
 @jit(_nrt=False)
 def saturation_gain(ne, kappa_g, mu_g):
     """Scalar s with g(e) = s e of (4.4), for ne = ||e||: kappa_g while ||e|| <= mu_g/kappa_g,
-    else mu_g/||e||, so that ||g|| <= mu_g."""
-    return kappa_g if ne * kappa_g <= mu_g else mu_g / ne
+    else mu_g/||e||, so that ||g|| <= mu_g. (The division only where it is needed: see
+    cbca.core._jit.likely.)"""
+    return kappa_g if likely(ne * kappa_g <= mu_g) else mu_g / ne
 
 
 @jit(_nrt=False)
