@@ -416,7 +416,7 @@ def simulate(
         tables = lay.Tables(*(np.zeros((c, k)) for c, k in zip(caps, cols, strict=True)))
         args = (*pk.core_args, X0, V0, pair_r, pair_rbar, float(dt), int(n_steps))
         args += (int(record_every), rec, tables, control)
-        out = _run_core(core, args, control, n_steps, progress)
+        out = _run_core(core, args, control, n_steps, N, progress)
         (status, status_t, status_agent, n_rec, counts, pmin, stats, XF, VF) = out
         if status != lay.STATUS_OK:
             break
@@ -537,12 +537,22 @@ def estimate(agents: list[Agent], duration: float, dt: float, record_every: int 
 #: how often the waiting thread looks at the core (s), and calls ``progress``
 _POLL_S = 0.05
 _PROGRESS_S = 0.25
+#: runs of at most this many agent-steps (about 0.1 s of core time or less, less than one
+#: progress period) run in the calling thread: a worker thread costs ~0.2 ms per run, as
+#: much as a short sweep sample's whole step loop; Ctrl-C then lands when the run returns
+_THREAD_MIN_WORK = 500_000
 
 
-def _run_core(core, args, control, n_steps, progress):
+def _run_core(core, args, control, n_steps, N, progress):
     """core.simulate(*args) in a worker thread; waits in short joins so that a
     KeyboardInterrupt reaches this thread, then asks the core to stop (control array),
-    waits for it and raises the interrupt again."""
+    waits for it and raises the interrupt again. A short run (n_steps * N agent-steps, see
+    _THREAD_MIN_WORK) is called directly."""
+    if n_steps * N <= _THREAD_MIN_WORK:
+        out = core.simulate(*args)
+        if progress is not None:
+            progress(1.0)
+        return out
     box: dict = {}
 
     def work():
