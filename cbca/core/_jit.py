@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import warnings
 
-import llvmlite.ir as llvmir
 import numba
 from numba import types
 from numba.core import cgutils
@@ -123,11 +122,11 @@ else:
             return None
 
         def codegen(context, builder, sig, args):
-            i1 = llvmir.IntType(1)
-            fn = cgutils.get_or_insert_function(
-                builder.module, llvmir.FunctionType(i1, [i1, i1]), "llvm.expect.i1"
-            )
-            return builder.call(fn, [args[0], llvmir.Constant(i1, 1)])
+            i1 = context.get_value_type(types.boolean)
+            # (the LLVM function type i1(i1, i1), made without importing llvmlite itself)
+            fnty = type(builder.function.function_type)(i1, [i1, i1])
+            fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.expect.i1")
+            return builder.call(fn, [args[0], context.get_constant(types.boolean, True)])
 
         return types.boolean(cond), codegen
 
