@@ -56,6 +56,7 @@ from cbca.api.examples import (
     CROWD_SPACING,
     circle_swap_strategy,
 )
+from cbca.api.simulation import SCAN_PARALLEL_MIN
 from cbca.behaviours.builtin import Cooperative
 
 SPACING = CROWD_SPACING  # m of arc between ring neighbours (> R: a goal is reachable)
@@ -343,6 +344,8 @@ def main() -> None:
         print("pyrvo not installed (pip install -e '.[bench]'): cbca only")
     for law in LAWS:
         simulate(agents_of(ring(2, 40.0)[0], law=law), 0.02, 0.01)  # compile / load the cache
+    # and the parallel variant of the scan loop (crowds from SCAN_PARALLEL_MIN agents on)
+    simulate(agents_of(ring(SCAN_PARALLEL_MIN, SPACING)[0]), 0.02, 0.01)
     if args.quick:
         swaps([10], [0.1], args.spacing, 10.0, have_rvo, args.R, args.law)
         print("(quick mode: smoke run, not a measurement; no swap completes in 10 s)")
