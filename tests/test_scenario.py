@@ -924,7 +924,9 @@ def _mutated(draw):
         if op == "delete":
             delete_key(raw, path)
         elif op == "set":
-            set_key(raw, path, draw(st.sampled_from(_WEIRD) | _scalars))
+            # a copy: a later mutation must not change _WEIRD itself (hypothesis replays
+            # a test case and needs the same data)
+            set_key(raw, path, copy.deepcopy(draw(st.sampled_from(_WEIRD) | _scalars)))
         elif op == "scale":
             v = get_key(raw, path)
             if isinstance(v, int | float) and not isinstance(v, bool):

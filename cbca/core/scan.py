@@ -121,6 +121,7 @@ SS_BRAKE = 1  # RK4 stages at which the guard's cone was empty (braking)
 SS_CONE = 2  # RK4 stages that used the cone (several samples within h)
 SS_SWEEPS = 3  # sweeps taken
 N_SS = 4
+CERT_CAP = 4  # certificate failures one observer keeps per step (more: found again)
 
 
 class Sweeps(NamedTuple):
@@ -138,6 +139,9 @@ class Sweeps(NamedTuple):
     hg: np.ndarray  # (N,) h_gamma then
     stats: np.ndarray  # (N, N_SS)
     cand: np.ndarray  # (N,) int64 scratch: one sweep's candidates
+    cert_n: np.ndarray  # (N,) int64: pairs of observer i failing the certificate this step
+    cert_j: np.ndarray  # (N, CERT_CAP) int64: ... their other agent
+    cert_o: np.ndarray  # (N, CERT_CAP) int64: ... and another neighbour acting then
 
 
 @jit
@@ -157,6 +161,9 @@ def new_sweeps(N, n, K, SP, kind, dt):
         np.zeros(N),
         np.zeros((N, N_SS)),
         np.zeros(N, dtype=np.int64),
+        np.zeros(N, dtype=np.int64),
+        np.zeros((N, CERT_CAP), dtype=np.int64),
+        np.zeros((N, CERT_CAP), dtype=np.int64),
     )
     for i in range(N):
         if kind[i] == KIND_STRATEGY:
@@ -166,11 +173,23 @@ def new_sweeps(N, n, K, SP, kind, dt):
 
 @jit
 def _sweep_cut(kind, SP):
-    """Side of the cell grid (sweeps and pair minima): the largest R, + 1 m."""
+    """Reach of the sweeps (the neighbour lists hold at least it): the largest R, + 1 m."""
     cut = 0.0
     for i in range(kind.shape[0]):
         if kind[i] == KIND_STRATEGY:
             cut = max(cut, SP[i, SP_R])
+    return cut + 1.0 if cut > 0.0 else 1e300
+
+
+@jit
+def _pair_cut(kind, SP):
+    """Reach of the pair minima in a crowd: the largest h (where (4.7) saturates), + 1 m. A
+    pair's minimum is exact while it comes closer than this, +inf if it never does
+    (cbca.core.pairs)."""
+    cut = 0.0
+    for i in range(kind.shape[0]):
+        if kind[i] == KIND_STRATEGY:
+            cut = max(cut, SP[i, SP_H])
     return cut + 1.0 if cut > 0.0 else 1e300
 
 
@@ -293,59 +312,96 @@ def sweep(i, s, tc, X, n, laws, law_slot, LP, SP, sw, pr, grid, nl, tables, coun
 
 
 @jit(_nrt=False)
-def _certify(tc, dt, X, n, ag, sw, cert_t, cert_obs, cert_oth, pair_rbar):
-    """The certificate's test at the step's start (module docstring): for each observer
-    holding several samples that may act on it during the step (within h, or R for the
-    summed law, plus what it moves in a step), the pairs with those neighbours that may
-    be in W during the step fail, the first time with the observer and another one."""
+def _certify(i, tc, dt, X, n, ag, sw, cert_t, cert_obs, cert_oth, pair_rbar, direct):
+    """The certificate's test at the step's start for observer i (module docstring): if it
+    holds several samples that may act on it during the step (within h, or R for the
+    summed law, plus what it moves in a step), the pairs with those neighbours that may be
+    in W during the step fail; they go to ``sw.cert_j`` with another acting neighbour in
+    ``sw.cert_o`` (the first CERT_CAP; ``sw.cert_n`` counts them all). Reads ``cert_t``
+    only (pairs failed already are skipped), so observers can run in parallel;
+    :func:`_certify_record` writes the failures. ``direct`` (serial only): write them into
+    the certificate arrays at once instead."""
     N = X.shape[0]
-    for i in range(N):
-        k = sw.ntrk[i]
-        if ag.kind[i] != KIND_STRATEGY or k < 2:
+    sw.cert_n[i] = 0
+    k = sw.ntrk[i]
+    if k < 2:
+        return
+    SP = ag.SP
+    guard = int(SP[i, SP_COMBINE]) == COMBINE_GUARD
+    reach = (SP[i, SP_H] if guard else SP[i, SP_R]) + SP[i, SP_ETA_X] * dt * (1.0 + 1e-9)
+    first = -1
+    second = -1
+    for q in range(k):
+        d2 = 0.0
+        for c in range(n):
+            dd = X[i, c] - sw.trk_y[i, q, c]
+            d2 += dd * dd
+        if math.sqrt(d2) <= reach:
+            if first < 0:
+                first = q
+            elif second < 0:
+                second = q
+                break
+    if second < 0:
+        return  # at most one sample acts: the two-agent law with it
+    m = 0
+    for q in range(k):
+        d2 = 0.0
+        for c in range(n):
+            dd = X[i, c] - sw.trk_y[i, q, c]
+            d2 += dd * dd
+        if math.sqrt(d2) > reach:
             continue
-        SP = ag.SP
-        guard = int(SP[i, SP_COMBINE]) == COMBINE_GUARD
-        reach = (SP[i, SP_H] if guard else SP[i, SP_R]) + SP[i, SP_ETA_X] * dt * (1.0 + 1e-9)
-        first = -1
-        second = -1
-        for q in range(k):
-            d2 = 0.0
-            for c in range(n):
-                dd = X[i, c] - sw.trk_y[i, q, c]
-                d2 += dd * dd
-            if math.sqrt(d2) <= reach:
-                if first < 0:
-                    first = q
-                elif second < 0:
-                    second = q
-        if second < 0:
-            continue  # at most one sample acts: the two-agent law with it
-        for q in range(k):
-            d2 = 0.0
-            for c in range(n):
-                dd = X[i, c] - sw.trk_y[i, q, c]
-                d2 += dd * dd
-            if math.sqrt(d2) > reach:
-                continue
-            j = sw.trk_j[i, q]
-            a_ = min(i, j)
-            b_ = max(i, j)
-            p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
-            if cert_t[p] >= 0.0 or pair_rbar[p] <= 0.0:
-                continue
-            dij = 0.0
-            for c in range(n):
-                dd = X[i, c] - X[j, c]
-                dij += dd * dd
-            near = pair_rbar[p] + (ag.speed_limit[i] + ag.speed_limit[j]) * dt * (1.0 + 1e-9)
-            if math.sqrt(dij) <= near + 1e-12:
+        j = sw.trk_j[i, q]
+        a_ = min(i, j)
+        b_ = max(i, j)
+        p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
+        if cert_t[p] >= 0.0 or pair_rbar[p] <= 0.0:
+            continue
+        dij = 0.0
+        for c in range(n):
+            dd = X[i, c] - X[j, c]
+            dij += dd * dd
+        near = pair_rbar[p] + (ag.speed_limit[i] + ag.speed_limit[j]) * dt * (1.0 + 1e-9)
+        if math.sqrt(dij) <= near + 1e-12:
+            other = sw.trk_j[i, second if q == first else first]
+            if direct:
                 cert_t[p] = tc
                 cert_obs[p] = i
-                cert_oth[p] = sw.trk_j[i, second if q == first else first]
+                cert_oth[p] = other
+            elif m < CERT_CAP:
+                sw.cert_j[i, m] = j
+                sw.cert_o[i, m] = other
+            m += 1
+    sw.cert_n[i] = 0 if direct else m
 
 
 @jit(_nrt=False)
-def _strategy_steps(lo, hi, strat, s, tc, t1, dt, ag, mo, sw):
+def _certify_record(tc, dt, X, n, ag, sw, strat, cert_t, cert_obs, cert_oth, pair_rbar):
+    """The failures :func:`_certify` found, written in observer order: each pair's first
+    failing instant, its observer and another acting neighbour."""
+    N = X.shape[0]
+    cap = sw.cert_j.shape[1]
+    for m in range(strat.shape[0]):
+        i = strat[m]
+        if sw.cert_n[i] == 0:
+            continue
+        if sw.cert_n[i] > cap:  # (rare) more than the buffer held: again, all of them
+            _certify(i, tc, dt, X, n, ag, sw, cert_t, cert_obs, cert_oth, pair_rbar, True)
+            continue
+        for c in range(sw.cert_n[i]):
+            j = sw.cert_j[i, c]
+            a_ = min(i, j)
+            b_ = max(i, j)
+            p = a_ * N - a_ * (a_ + 1) // 2 + (b_ - a_ - 1)
+            if cert_t[p] < 0.0:
+                cert_t[p] = tc
+                cert_obs[p] = i
+                cert_oth[p] = sw.cert_o[i, c]
+
+
+@jit(_nrt=False)
+def _strategy_steps(lo, hi, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar):
     """The whole RK4 step of the strategy agents strat[lo:hi], agent by agent (a strategy
     agent's derivative needs only its own state and its held samples): stage 1 at the
     step's start with the switch of (4.24) decided first (h_gamma does not depend on
@@ -356,6 +412,7 @@ def _strategy_steps(lo, hi, strat, s, tc, t1, dt, ag, mo, sw):
     exact = s % TRIG_EXACT_EVERY == 0
     for m in range(lo, hi):
         i = strat[m]
+        _certify(i, tc, dt, mo.X, n, ag, sw, cert[0], cert[1], cert[2], pair_rbar, False)
         combine = int(ag.SP[i, SP_COMBINE])
         x2 = mo.X[i, 2] if n == 3 else 0.0
         v2 = mo.V[i, 2] if n == 3 else 0.0
@@ -451,12 +508,12 @@ def _strategy_steps(lo, hi, strat, s, tc, t1, dt, ag, mo, sw):
 # Every strategy agent's step, in index order or in chunks over the processor's threads:
 # the same per-agent code either way, so the arithmetic does not depend on the thread count.
 @jit(parallel=True)
-def _strategy_steps_parallel(n_chunks, strat, s, tc, t1, dt, ag, mo, sw):
+def _strategy_steps_parallel(n_chunks, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar):
     n_str = strat.shape[0]
     for c in numba.prange(n_chunks):
         lo = c * n_str // n_chunks
         hi = (c + 1) * n_str // n_chunks
-        _strategy_steps(lo, hi, strat, s, tc, t1, dt, ag, mo, sw)
+        _strategy_steps(lo, hi, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar)
 
 
 @jit(_nrt=False, inline="always")
@@ -497,6 +554,7 @@ def _run_scan(
     thr,
     counts,
     cut,
+    pcut,
     dt,
     n_steps,
     record_every,
@@ -537,6 +595,7 @@ def _run_scan(
     margin = 10.0 * dt * _fastest(ag.speed_limit)
     K = sw.trk_j.shape[1]
     need_K = 0
+    cert = (cert_t, cert_obs, cert_oth)
 
     status = STATUS_OK
     status_t = 0.0
@@ -576,13 +635,13 @@ def _run_scan(
             status_t = tc
             status_agent = need_K
             break
-        _certify(tc, dt, X, n, ag, sw, cert_t, cert_obs, cert_oth, pair_rbar)
 
         # ---- every strategy agent's whole step (in parallel over threads if asked) ----
         if threads > 1:
-            _strategy_steps_parallel(threads, strat, s, tc, t1, dt, ag, mo, sw)
+            _strategy_steps_parallel(threads, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar)
         else:
-            _strategy_steps(0, n_str, strat, s, tc, t1, dt, ag, mo, sw)
+            _strategy_steps(0, n_str, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar)
+        _certify_record(tc, dt, X, n, ag, sw, strat, cert_t, cert_obs, cert_oth, pair_rbar)
         for m in range(n_str):  # the switches of (4.24), logged in agent order
             i = strat[m]
             if sw.gnew[i] != mo.gam[i]:
@@ -613,10 +672,10 @@ def _run_scan(
         update_stats(tc, N, n, mo.KX[0], mo.KV[0], kind, mo.aux, stats, ag.speed_limit,
                      thr[0], thr[1])  # fmt: skip
         if s > 0 and grid:
-            pair_minima_listed(s, tc, dt, n_steps, cut, X, mo.prevX, mo.KX[0], mo.prevQ,
+            pair_minima_listed(s, tc, dt, n_steps, pcut, X, mo.prevX, mo.KX[0], mo.prevQ,
                                stats, pr, nl, tables, counts, mo.row)  # fmt: skip
         elif s > 0:
-            pair_minima(s, tc, dt, n_steps, cut, X, mo.prevX, mo.KX[0], mo.prevQ, stats, pr,
+            pair_minima(s, tc, dt, n_steps, pcut, X, mo.prevX, mo.KX[0], mo.prevQ, stats, pr,
                         tables, counts, mo.row)  # fmt: skip
         if s == next_rec or s == n_steps:
             next_rec += record_every
@@ -759,7 +818,8 @@ def simulate_scan(
     thr = _thresholds(ag)
     stats = _new_stats(N)
     cut = _sweep_cut(ag.kind, ag.SP)
-    pr = new_pairs(mo.X, pair_r, pair_rbar, cut)
+    pcut = min(cut, _pair_cut(ag.kind, ag.SP)) if N > CELL_MIN_AGENTS else cut
+    pr = new_pairs(mo.X, pair_r, pair_rbar, pcut)
     counts = np.zeros(N_TABLES, dtype=np.int64)
     status, status_t, status_agent, n_rec = _run_scan(
         behs,
@@ -772,6 +832,7 @@ def simulate_scan(
         thr,
         counts,
         cut,
+        pcut,
         dt,
         n_steps,
         record_every,
