@@ -522,7 +522,7 @@ ERROR_CASES = {
         False,
         [
             ": agents[0].strategy.t0: unknown key (allowed: mu, eta_x, kappa, R, T0, rho, "
-            "eta_y, kappa_g, mu_g, sampling, period, first_sample, beyond_R, design, r, theta); "
+            "eta_y, kappa_g, mu_g, sampling, period, first_sample, beyond_R, observation, combine, design, r, theta); "
             "did you mean 'T0'?"
         ],
     ),

@@ -575,7 +575,10 @@ def test_warnings_name_no_internal_identifier_and_explain_their_code():
         for w in load(f).warnings:
             assert isinstance(w, ScenarioWarning) and isinstance(w, str)
             assert "_" not in str(w).replace("eta_x", "").replace("eta_y", "")
-            assert "cbca C" not in str(w) and len(str(w)) <= 120, str(w)
+            # one line each: 120 characters, 200 for a group that names its worst pairs
+            # (issue #13: crowds' warnings grouped, "no line longer than ~200 characters")
+            limit = 200 if w.count > 1 else 120
+            assert "cbca C" not in str(w) and len(str(w)) <= limit, str(w)
             assert w.code in CODES and explain(w.code) in w.explain
     assert explain("chapter_sampling_gap") == explain("chapter-sampling-gap")
     with pytest.raises(UnknownCodeError, match="did you mean 'r-lower-bound'"):

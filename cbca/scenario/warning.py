@@ -265,8 +265,8 @@ _CATALOGUE: dict[str, _Entry] = {
     "crowd-certificate": _Entry(
         "crowd guarantees decided during the run",
         "",
-        "{value} agents observing by scan: a pair is guaranteed by the crowd bound, or by its "
-        "theorem while the run-time certificate holds (docs/multi-agent.md)",
+        "{value} agents: each pair is covered by the crowd bound or, during the run, by its "
+        "theorem's certificate",
         "With scan sampling a crowd's pairs are covered two ways (docs/multi-agent.md, section "
         "4). The crowd bound (two agents that both combine by guard, with the same kappa and "
         "r_bar - r >= (eta_x + eta_y)/kappa, plus the pair's sampling and initial conditions) "

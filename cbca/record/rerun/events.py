@@ -41,10 +41,17 @@ def _text_log(rec: rr.RecordingStream, path: str, rows: list[tuple[float, str, s
 
 def observation_text(sc: Scene, row: np.record) -> str:
     i, j = int(row.observer), int(row.observed)
-    ni, nj = sc.names[i], sc.names[j]
     s = sc.strategies.get(i)
     R = s.R if s is not None else math.inf
     d, T = row.distance, row.T_k
+    if j < 0:  # scan sampling: a sweep that found nobody within R
+        return f"{sc.names[i]} sweeps: nobody within R = {R:g} m; next sweep in {T:.4g} s"
+    ni, nj = sc.names[i], sc.names[j]
+    if s is not None and s.observation == "scan" and row.seen > 0.5:
+        return (
+            f"{ni} sweeps: the nearest within R = {R:g} m is {nj} at d = {d:.4g} m; next sweep "
+            f"in T_k = {T:.4g} s"
+        )
     if row.seen > 0.5:
         return (
             f"{ni} observes {nj} at d = {d:.4g} m (R = {R:g} m): y_k = {vec(row.y[: sc.n])}; "

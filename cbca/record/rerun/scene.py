@@ -291,6 +291,7 @@ class Scene:
         """(observer, observed, its rows of the observation table), in index order; in a
         crowd only the ordered pairs of the shown pairs."""
         obs = self.result.observations
+        obs = obs[obs.observed >= 0]  # (scan sampling: a sweep that found nobody, no pair)
         out = []
         if len(obs) == 0:
             return out
