@@ -43,7 +43,7 @@ def avoidance(i, x0, x1, x2, SP, ntrk, trk_y):
     return avoidance_range(i, x0, x1, x2, SP, trk_y, 0, ntrk[i])
 
 
-@jit(_nrt=False)
+@jit(_nrt=False, inline="always")
 def avoidance_range(i, x0, x1, x2, SP, trk_y, k0, k1):
     """:func:`avoidance` over the held samples k0 .. k1 - 1 of agent i only: with one
     sample, the chapter's ua of (4.7) for that neighbour alone."""
