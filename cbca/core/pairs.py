@@ -137,7 +137,7 @@ def build_grid(X, n, cut, pr):
 
 
 @jit(_nrt=False)
-def _neighbours(a_, X, n, far2, pr, above=1):
+def neighbours(a_, X, n, far2, pr, above=1):
     """The agents b_ > a_ (every b_ != a_ when ``above`` is not 1) in a_'s cell and the
     adjacent ones, within far of a_, into pr.cand; returns how many."""
     nc = 0
@@ -202,7 +202,7 @@ def pair_minima(s, tc, dt, n_steps, cut, X, prevX, K1X, prevQ, stats, pr, tables
                 pr.cand[nc] = b_
                 nc += 1
         else:
-            nc = _neighbours(a_, X, n, far2, pr)
+            nc = neighbours(a_, X, n, far2, pr)
         for mc in range(nc):
             _pair(s, tc, dt, n_steps, n, a_, pr.cand[mc], X, prevX, K1X, prevQ, stats, pr,
                   tables, counts, row)  # fmt: skip
@@ -255,7 +255,7 @@ def build_lists(X, n, reach, pr, nl):
     m = 0
     for a_ in range(N):
         nl.start[a_] = m
-        nc = _neighbours(a_, X, n, reach * reach, pr, -1)
+        nc = neighbours(a_, X, n, reach * reach, pr, -1)
         for k in range(nc):
             if m < cap:
                 nl.nbr[m] = pr.cand[k]

@@ -80,8 +80,8 @@ from cbca.core.layout import (
 from cbca.core.pairs import (
     CELL_MIN_AGENTS,
     build_lists,
-    cell_hash,
     moved_since_build,
+    neighbours,
     new_lists,
     new_pairs,
     pair_minima,
@@ -240,25 +240,9 @@ def _candidates(i, X, n, R2, pr, sw, grid, nl):
                 sw.cand[nc] = j
                 nc += 1
         return nc
-    Hs = pr.count.shape[0]
-    zr = 1 if n == 3 else 0
-    for dx in range(-1, 2):
-        for dy in range(-1, 2):
-            for dz in range(-zr, zr + 1):
-                jx = pr.cij[i, 0] + dx
-                jy = pr.cij[i, 1] + dy
-                jz = pr.cij[i, 2] + dz
-                h = cell_hash(jx, jy, jz, Hs)
-                for m2 in range(pr.start[h], pr.start[h + 1]):
-                    j = pr.order[m2]
-                    if j == i or pr.cij[j, 0] != jx or pr.cij[j, 1] != jy or pr.cij[j, 2] != jz:
-                        continue
-                    dd = (X[i, 0] - X[j, 0]) ** 2 + (X[i, 1] - X[j, 1]) ** 2
-                    if n == 3:
-                        dd += (X[i, 2] - X[j, 2]) ** 2
-                    if dd <= R2:
-                        sw.cand[nc] = j
-                        nc += 1
+    nc = neighbours(i, X, n, R2, pr, 0)  # the grid's cells around i (cbca.core.pairs)
+    for k in range(nc):
+        sw.cand[k] = pr.cand[k]
     return nc
 
 
@@ -542,6 +526,87 @@ def _behaviour_stage(behs, st, ts, i, N, n, n_bp, xvp, iop, ag, mo, des, out):
     return st_
 
 
+@jit(_nrt=False, inline="always")
+def _behaviours(behs, st0, st1, s, tc, t1, dt, ag, mo, sw, xvp, iop, bp_of):
+    """The behaviour kernels' stages st0..st1 (0: the step's start, over everyone's state;
+    1-3: over everyone's stage states, the strategy agents' from ``sw.XS``/``sw.VS``, after
+    the behaviour agents' desired states at the step's midpoint and end), and after stage 4
+    their RK4 update into Xn, Vn. Returns (agent whose kernel raised or -1, its stage time,
+    the agent whose parameter row the io scratch holds)."""
+    N = mo.X.shape[0]
+    n = mo.X.shape[1]
+    kind = ag.kind
+    X, V, KX, KV = mo.X, mo.V, mo.KX, mo.KV
+    Xs = mo.XVs[0]
+    Vs = mo.XVs[1]
+    n_bp = ag.BP.shape[1]
+    io = mo.io
+    des = io[: 3 * n]
+    out = io[3 * n : 5 * n]
+    bprow = io[5 * n :]
+    if st0 == 1:
+        for i in range(N):
+            if kind[i] != KIND_STRATEGY:
+                desired3_pair(ag.TRJ[i], tc + 0.5 * dt, t1, mo.ROT[i], mo.TRIG[i],
+                              s % TRIG_EXACT_EVERY == 0, mo.DC[i])  # fmt: skip
+                mo.DC[i, 9] = tc + 0.5 * dt
+                mo.DC[i, 19] = t1
+    for st in range(st0, st1 + 1):
+        ts = stage_time(st, tc, dt, t1)
+        hp = stage_step(st, dt) if st > 0 else 0.0
+        for i in range(N):
+            for c in range(n):
+                if st == 0:
+                    Xs[i, c] = X[i, c]
+                    Vs[i, c] = V[i, c]
+                elif kind[i] == KIND_STRATEGY:
+                    Xs[i, c] = sw.XS[st, i, c]
+                    Vs[i, c] = sw.VS[st, i, c]
+                else:
+                    Xs[i, c] = rk4_stage(X[i, c], hp, KX[st - 1, i, c])
+                    Vs[i, c] = rk4_stage(V[i, c], hp, KV[st - 1, i, c])
+        for i in range(N):
+            if kind[i] == KIND_STRATEGY:
+                continue
+            if bp_of != i:
+                for c in range(n_bp):
+                    bprow[c] = ag.BP[i, c]
+                bp_of = i
+            if _behaviour_stage(behs, st, ts, i, N, n, n_bp, xvp, iop, ag, mo, des, out):
+                return i, ts, bp_of
+    if st1 == 3:
+        for i in range(N):
+            if kind[i] == KIND_STRATEGY:
+                continue
+            for c in range(n):
+                mo.Xn[i, c] = rk4_sum(X[i, c], dt, KX[0, i, c], KX[1, i, c], KX[2, i, c],
+                                      KX[3, i, c])  # fmt: skip
+                mo.Vn[i, c] = rk4_sum(V[i, c], dt, KV[0, i, c], KV[1, i, c], KV[2, i, c],
+                                      KV[3, i, c])  # fmt: skip
+    return -1, 0.0, bp_of
+
+
+@jit(_nrt=False)
+def _sweeps(s, tc, dt, X, n, laws, ag, sw, pr, nl, grid, cut, skin, margin, strat, tables,
+            counts, row):  # fmt: skip
+    """The neighbour lists, rebuilt when someone may have come from beyond them, then the
+    sweeps due at step s (4.8), (4.9). Returns the most agents one sweep found within R."""
+    lookup = 0  # how sweeps find neighbours: 0 all agents, 1 the grid, 2 the lists
+    if grid:
+        moved = moved_since_build(X, n, nl)
+        if nl.state[2] == 0.0 or nl.state[3] < 0.5 or 2.0 * moved > skin - margin:
+            build_lists(X, n, cut + skin, pr, nl)  # (also the grid, side cut + skin)
+        lookup = 2 if nl.state[3] > 0.5 else 1
+    k_most = 0
+    for m in range(strat.shape[0]):
+        i = strat[m]
+        if sw.nxt[i] == s:
+            k = sweep(i, s, tc, X, n, laws, ag.law_slot, ag.LP, ag.SP, sw, pr, lookup, nl,
+                      tables, counts, row, dt)  # fmt: skip
+            k_most = max(k_most, k)
+    return k_most
+
+
 @jit(_nrt=False)
 def _run_scan(
     behs,
@@ -577,15 +642,8 @@ def _run_scan(
     kind = ag.kind
     X = mo.X
     V = mo.V
-    Xs = mo.XVs[0]
-    Vs = mo.XVs[1]
-    n_bp = ag.BP.shape[1]
-    io = mo.io
-    des = io[: 3 * n]
-    out = io[3 * n : 5 * n]
-    bprow = io[5 * n :]
-    xvp = address(mo.XVs)
-    iop = address(io)
+    xvp = address(mo.XVs)  # behaviour entries: the stage states and the io row
+    iop = address(mo.io)
     bp_of = -1
     n_str = strat.shape[0]
     n_beh = N - n_str
@@ -593,8 +651,6 @@ def _run_scan(
     # lists rebuilt once someone moved (skin - margin)/2: then every pair within the pair
     # minima's reach (cut + 8 dt v) is on them while v <= 1.25 x the fastest speed limit
     margin = 10.0 * dt * _fastest(ag.speed_limit)
-    K = sw.trk_j.shape[1]
-    need_K = 0
     cert = (cert_t, cert_obs, cert_oth)
 
     status = STATUS_OK
@@ -614,26 +670,13 @@ def _run_scan(
                 status = STATUS_INTERRUPTED
                 status_t = tc
                 break
-        # ---- neighbour lists: rebuilt when someone may have come from beyond them ----
-        lookup = 0  # how sweeps find neighbours: 0 all agents, 1 the grid, 2 the lists
-        if grid:
-            moved = moved_since_build(X, n, nl)
-            if nl.state[2] == 0.0 or nl.state[3] < 0.5 or 2.0 * moved > skin - margin:
-                build_lists(X, n, cut + skin, pr, nl)  # (also the grid, side cut + skin)
-                moved = 0.0
-            lookup = 2 if nl.state[3] > 0.5 else 1
-        # ---- sweeps due now (4.8), (4.9), and the certificate's test ----
-        for m in range(n_str):
-            i = strat[m]
-            if sw.nxt[i] == s:
-                k = sweep(i, s, tc, X, n, laws, ag.law_slot, ag.LP, ag.SP, sw, pr, lookup,
-                          nl, tables, counts, mo.row, dt)  # fmt: skip
-                if k > K:
-                    need_K = max(need_K, k)
-        if need_K > 0:
+        # ---- the sweeps due now (4.8), (4.9) ----
+        k_most = _sweeps(s, tc, dt, X, n, laws, ag, sw, pr, nl, grid, cut, skin, margin,
+                         strat, tables, counts, mo.row)  # fmt: skip
+        if k_most > sw.trk_j.shape[1]:
             status = STATUS_CAPACITY
             status_t = tc
-            status_agent = need_K
+            status_agent = k_most
             break
 
         # ---- every strategy agent's whole step (in parallel over threads if asked) ----
@@ -648,23 +691,9 @@ def _run_scan(
                 log_gamma(tables, counts, mo.row, tc, i, sw.hg[i], mo.gam[i])
         # ---- the behaviour kernels' stage 1 over everyone's state ----
         if n_beh > 0:
-            for i in range(N):
-                for c in range(n):
-                    Xs[i, c] = X[i, c]
-                    Vs[i, c] = V[i, c]
-            for i in range(N):
-                if kind[i] == KIND_STRATEGY:
-                    continue
-                if bp_of != i:
-                    for c in range(n_bp):
-                        bprow[c] = ag.BP[i, c]
-                    bp_of = i
-                if _behaviour_stage(behs, 0, tc, i, N, n, n_bp, xvp, iop, ag, mo, des, out):
-                    status = STATUS_BEHAVIOUR
-                    status_t = tc
-                    status_agent = i
-                    break
-            if status != STATUS_OK:
+            bad, bad_t, bp_of = _behaviours(behs, 0, 0, s, tc, t1, dt, ag, mo, sw, xvp, iop, bp_of)
+            if bad >= 0:
+                status, status_t, status_agent = STATUS_BEHAVIOUR, bad_t, bad
                 break
         # ---- after k1: statistics, the pair minima of the step that ended at tc, records
         # (the statistics first: the pair minima's settling uses the largest speeds) ----
@@ -687,49 +716,10 @@ def _run_scan(
 
         # ---- the behaviour kernels' stages 2-4 over everyone's stage states ----
         if n_beh > 0:
-            for i in range(N):
-                if kind[i] != KIND_STRATEGY:
-                    desired3_pair(ag.TRJ[i], tc + 0.5 * dt, t1, mo.ROT[i], mo.TRIG[i],
-                                  s % TRIG_EXACT_EVERY == 0, mo.DC[i])  # fmt: skip
-                    mo.DC[i, 9] = tc + 0.5 * dt
-                    mo.DC[i, 19] = t1
-            for st in range(1, 4):
-                hp = stage_step(st, dt)
-                ts = stage_time(st, tc, dt, t1)
-                for i in range(N):
-                    for c in range(n):
-                        if kind[i] == KIND_STRATEGY:
-                            Xs[i, c] = sw.XS[st, i, c]
-                            Vs[i, c] = sw.VS[st, i, c]
-                        else:
-                            Xs[i, c] = rk4_stage(X[i, c], hp, mo.KX[st - 1, i, c])
-                            Vs[i, c] = rk4_stage(V[i, c], hp, mo.KV[st - 1, i, c])
-                for i in range(N):
-                    if kind[i] == KIND_STRATEGY:
-                        continue
-                    if bp_of != i:
-                        for c in range(n_bp):
-                            bprow[c] = ag.BP[i, c]
-                        bp_of = i
-                    if _behaviour_stage(behs, st, ts, i, N, n, n_bp, xvp, iop, ag, mo, des, out):
-                        status = STATUS_BEHAVIOUR
-                        status_t = ts
-                        status_agent = i
-                        break
-                if status != STATUS_OK:
-                    break
-            if status != STATUS_OK:
+            bad, bad_t, bp_of = _behaviours(behs, 1, 3, s, tc, t1, dt, ag, mo, sw, xvp, iop, bp_of)
+            if bad >= 0:
+                status, status_t, status_agent = STATUS_BEHAVIOUR, bad_t, bad
                 break
-            KX = mo.KX
-            KV = mo.KV
-            for i in range(N):
-                if kind[i] == KIND_STRATEGY:
-                    continue
-                for c in range(n):
-                    mo.Xn[i, c] = rk4_sum(X[i, c], dt, KX[0, i, c], KX[1, i, c], KX[2, i, c],
-                                          KX[3, i, c])  # fmt: skip
-                    mo.Vn[i, c] = rk4_sum(V[i, c], dt, KV[0, i, c], KV[1, i, c], KV[2, i, c],
-                                          KV[3, i, c])  # fmt: skip
         for i in range(N):
             for c in range(n):
                 mo.prevX[i, c] = X[i, c]
