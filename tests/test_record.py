@@ -785,6 +785,93 @@ def test_view_command_without_display(rec_461, monkeypatch, capsys):
     assert main([]) == 2
 
 
+def _headless_viewer():
+    """A viewer without a window (``rerun --headless``, software rendering) on a free port;
+    skips when this machine cannot run one."""
+    import socket
+
+    from cbca.record.rerun.recorder import _listening, _rerun_executable
+
+    exe = _rerun_executable()
+    if exe is None:
+        pytest.skip("no rerun executable")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.Popen(
+        [exe, "--headless", "--port", str(port)],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env={**os.environ, "RERUN_APP_ONLY": "true"},
+    )
+    deadline = time.monotonic() + 60
+    while not _listening(port):
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            proc.wait()
+            pytest.skip("rerun --headless does not start on this machine")
+        time.sleep(0.2)
+    return proc, port
+
+
+def _cursor(client, deadline_s=30.0):
+    """The loaded recording's timeline and time cursor (ns), once it has one."""
+    deadline = time.monotonic() + deadline_s
+    while True:
+        recs = client.get_state().recordings
+        if recs and recs[-1].current_time is not None and not client.get_state().loading:
+            return recs[-1].current_timeline, recs[-1].current_time
+        assert time.monotonic() < deadline, "the recording did not load"
+        time.sleep(0.2)
+
+
+def test_cbca_view_opens_paused_at_the_closest_approach(rec_461):
+    """`cbca view FILE` puts the cursor on the closest approach; a plain open of the same
+    file starts at t = 0 (Rerun 0.41's blueprint has no time cursor: the reason for the
+    command, README "Recordings")."""
+    from rerun.experimental import ViewerClient
+
+    from cbca.record.rerun import TIMELINE
+
+    result, path = rec_461
+    proc, port = _headless_viewer()
+    try:
+        client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
+        client.open(str(path))
+        assert _cursor(client) == (TIMELINE, 0)
+        client.close("all")
+        done = subprocess.run(
+            [sys.executable, "-m", "cbca.cli", "view", str(path), "--port", str(port)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert done.returncode == 0, done.stderr
+        assert done.stdout == done.stderr == ""
+        t_ns = _cursor(client)[1]
+        assert t_ns == pytest.approx(result.closest_pair.min_distance_time * 1e9, abs=1.0)
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def test_cbca_view_refuses_what_it_cannot_open(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from cbca.cli import app
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    runner = CliRunner()
+    res = runner.invoke(app, ["view", str(tmp_path / "none.rrd")])
+    assert res.exit_code == 2 and "none.rrd: no such file" in res.stderr
+    junk = tmp_path / "junk.rrd"
+    junk.write_text("not a recording")
+    res = runner.invoke(app, ["view", str(junk)])
+    assert res.exit_code == 2 and "junk.rrd: not a readable recording" in res.stderr
+
+
 def test_writer_failure_falls_back_to_bytes_written_by_python(rec_violation, tmp_path, monkeypatch):
     # rerun's file writer fails (its reason stays in its log): the same recording is
     # encoded in memory and written by Python, complete

@@ -914,7 +914,10 @@ def test_recording_is_written_to_out(tmp_path):
     res = cli("run", p, "--out", tmp_path / "recs", "--report", tmp_path / "r.json")
     assert res.exit_code == 0, res.output
     rrd = tmp_path / "recs" / "rec.rrd"
-    assert res.stdout.splitlines()[-1] == f"recording: {rrd}"
+    assert res.stdout.splitlines()[-2:] == [
+        f"recording: {rrd}",
+        f"open paused at the closest approach: cbca view {rrd}",
+    ]
     assert rrd.stat().st_size > 0
     assert read_json(tmp_path / "r.json")["scenarios"][0]["recording"] == str(rrd)
     res = cli("run", p, "--no-record", "--out", tmp_path / "none")

@@ -23,7 +23,7 @@ from numba import carray
 from numba.core.caching import NullCache
 from numba.core.registry import CPUDispatcher as Dispatcher
 
-from cbca.core._jit import DISABLE_JIT, ENTRY_SIG, OPTIONS, FunctionRef, ptr_at
+from cbca.core._jit import DISABLE_JIT, ENTRY_SIG, OPTIONS, FunctionRef, light_load, ptr_at
 
 #: bumped when the template changes (the index key also holds the template's bytecode)
 _VERSION = 2
@@ -93,6 +93,7 @@ def entry_of(kernel) -> FunctionRef:
     )
     fn.__qualname__ = f"{py.__qualname__}__cbca_entry_v{_VERSION}"
     fn.__module__ = py.__module__
+    light_load(fn)
     cache = OPTIONS["cache"] and not isinstance(getattr(kernel, "_cache", None), NullCache)
     opts = {**OPTIONS, "cache": cache}
     try:

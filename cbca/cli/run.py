@@ -1,4 +1,4 @@
-"""``cbca run``, ``cbca validate`` and ``cbca explain``."""
+"""``cbca run``, ``cbca validate``, ``cbca view`` and ``cbca explain``."""
 
 from __future__ import annotations
 
@@ -153,9 +153,13 @@ def _print_outcomes(outcomes, *, quiet: bool, wide: bool, debug: bool) -> None:
         output.emit(con, output.table(output.summary_rows(outcomes, wide=wide)))
     output.print_explanations(con, outcomes, quiet=quiet)
     if not quiet:
-        for o in outcomes:
-            if o.recording:
-                con.print(f"recording: {output.safe(o.recording)}")
+        recorded = [o.recording for o in outcomes if o.recording]
+        for r in recorded:
+            con.print(f"recording: {output.safe(r)}", soft_wrap=True)
+        if recorded:
+            # `rerun FILE` opens at t = 0 (a blueprint cannot place the time cursor)
+            which = output.safe(recorded[0]) if len(recorded) == 1 else "FILE.rrd"
+            con.print(f"open paused at the closest approach: cbca view {which}", soft_wrap=True)
 
 
 @app.command()
@@ -191,6 +195,47 @@ def validate(files: FilesArg, quiet: QuietOpt = False) -> None:
                 f"{safe(f)}: ok ({safe(scn.name)}, {len(scn.agents)} agents, {scn.duration:g} s)"
             )
     raise typer.Exit(code)
+
+
+@app.command()
+def view(
+    file: Annotated[
+        Path,
+        typer.Argument(
+            help="A recording written by cbca run.", metavar="FILE.rrd", show_default=False
+        ),
+    ],
+    port: Annotated[
+        int,
+        typer.Option(
+            "--port",
+            help="The viewer's port: one listening there is used, else one is started.",
+            min=1,
+            max=65535,
+            metavar="PORT",
+        ),
+    ] = 9876,
+) -> None:
+    """Open a recording in the Rerun viewer, paused at its closest approach.
+
+    A plain `rerun FILE.rrd` opens the same layout at t = 0: Rerun 0.41's blueprints cannot
+    place the time cursor, so this command places it through the viewer's API. Exit 2 when
+    the file is not a recording or no viewer can start (no display, for instance).
+    """
+    from cbca.errors import RecordingError
+    from cbca.output import safe
+
+    if not file.is_file():
+        why = "is a folder" if file.is_dir() else "no such file"
+        _err(f"cbca view: error: {safe(file)}: {why}")
+        raise typer.Exit(2)
+    from cbca.record.rerun import view as open_in_viewer
+
+    try:
+        open_in_viewer(file, port=port)
+    except RecordingError as e:
+        _err(f"cbca view: error: {safe(file)}: {safe(e.cause)}")
+        raise typer.Exit(2) from None
 
 
 @app.command()

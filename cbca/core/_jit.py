@@ -8,6 +8,7 @@ zero give inf/nan (which the core detects and reports) instead of raising inside
 
 from __future__ import annotations
 
+import os
 import warnings
 
 import numba
@@ -22,6 +23,86 @@ from numba.extending import intrinsic, typeof_impl
 warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning)
 
 OPTIONS = {"cache": True, "fastmath": False, "error_model": "numpy", "nogil": True}
+
+#: Set (to anything but "" or "0") to load cbca's cached code the way numba ships it.
+FULL_REFRESH_ENV = "CBCA_NUMBA_FULL_REFRESH"
+
+#: The numba modules that register C symbols for compiled code (``llvmlite``'s
+#: ``add_symbol``) and when each runs. A cached overload is machine code: it links only if
+#: every symbol it calls is registered. tests/test_startup.py fails when an installed numba
+#: registers symbols anywhere else, which would make the light loads below unsafe.
+SYMBOL_MODULES = {
+    "core/base.py": "numba's C helpers and Python's exceptions: on import of numba",
+    "core/externals.py": "C maths: when the target context is made",
+    "core/runtime/nrt.py": "the NRT: initialised by the light load",
+    "cpython/hashing.py": "the hash secret: imported by the light load",
+    "np/ufunc/parallel.py": "the threading layer: by a parallel overload's reload_init",
+}
+
+
+#: The overloads this process loaded the light way (their functions' reprs), for tests.
+LIGHT_LOADS: list[str] = []
+
+
+def _light_loads():
+    """Load cbca's cached overloads without numba's refresh of every registry.
+
+    Before each cached load numba refreshes the target context: it imports and installs
+    every implementation module it has (``numba.np.*``, ``numba.cpython.*``, the typed
+    containers, ...), and ``numba.np.arraymath`` imports ``scipy.linalg`` for its BLAS
+    check: about 0.3 s of a warm ``cbca run`` whose simulation takes 0.03 s
+    (benchmarks/README.md, start-up). Machine code needs none of that, only its symbols
+    (SYMBOL_MODULES): the light load initialises the NRT and imports the hash secret, as the
+    refresh would, and leaves the rest to the first compile, which refreshes the contexts
+    itself (numba's CompilerBase).
+
+    Only functions of cbca's own modules and the entries cbca makes for behaviour kernels
+    (``light_load``) load this way; any other function, and any overload the light load
+    does not find or cannot rebuild, goes through numba's own load.
+    """
+    from numba.core import caching
+
+    if os.environ.get(FULL_REFRESH_ENV, "") not in ("", "0"):
+        return
+    numba_load = caching.Cache.load_overload
+    if getattr(numba_load, "_cbca", False):
+        return
+    ready = []
+
+    def load_overload(self, sig, target_context):
+        py = getattr(self, "_py_func", None)
+        module = str(getattr(py, "__module__", ""))
+        mine = getattr(py, "_cbca_light", False) or module.startswith("cbca.")
+        if mine:
+            if not ready:
+                from numba.core.runtime import nrt
+
+                nrt.rtsys.initialize(target_context)
+                import numba.cpython.hashing  # noqa: F401 (the _numba_hashsecret_ symbols)
+
+                ready.append(True)
+            try:
+                with self._guard_against_spurious_io_errors():
+                    data = self._load_overload(sig, target_context)
+            except Exception:  # not rebuilt this way: numba's own load decides
+                data = None
+            if data is not None:
+                LIGHT_LOADS.append(self._name)
+                return data
+        return numba_load(self, sig, target_context)
+
+    load_overload._cbca = True
+    caching.Cache.load_overload = load_overload
+
+
+def light_load(fn):
+    """Mark a Python function, before it is jitted, to load from the cache the light way
+    (cbca.behaviours.entry marks the entries it makes for behaviour kernels)."""
+    fn._cbca_light = True
+    return fn
+
+
+_light_loads()
 
 
 def jit(fn=None, **overrides):

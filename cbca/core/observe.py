@@ -31,6 +31,17 @@ from cbca.core.sampling import LP_DT, LP_R
 EPS_T = 1e-12  # two instants closer than this (s) are the same instant
 
 
+@jit(_nrt=False)
+def _count_strategy(kind):
+    # a loop, not np.sum: a cached np.sum makes every warm load import numba.np.arraymath
+    # (and, through its BLAS check, scipy.linalg): benchmarks/README.md, start-up
+    m = 0
+    for i in range(kind.shape[0]):
+        if kind[i] == KIND_STRATEGY:
+            m += 1
+    return m
+
+
 @jit
 def new_schedules(kind, laws, law_slot, LP, SP):
     """Empty schedules; each observer's first far tick at its first-sample time."""
@@ -46,7 +57,7 @@ def new_schedules(kind, laws, law_slot, LP, SP):
         np.full(N, np.inf),
         np.zeros(N),
         np.zeros(N),
-        np.empty(int(np.sum(kind == KIND_STRATEGY)), dtype=np.int64),
+        np.empty(_count_strategy(kind), dtype=np.int64),
     )
     m = 0
     for i in range(N):

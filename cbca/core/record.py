@@ -36,9 +36,11 @@ AUX_45 = 1  # ||xdd_d + kappa xd_d|| (4.5)
 AUX_COINC = 2  # coincidences x = y_k
 
 
-@jit(_nrt=False)
+@jit(_nrt=False, inline="always")
 def put(buf, counts, k, row):
-    """Write ``row`` as the next row of table ``buf`` (number k) if it fits; count it."""
+    """Write ``row`` as the next row of table ``buf`` (number k) if it fits; count it.
+    (Inlined: called with each table's number as a constant, it would otherwise compile
+    once per table.)"""
     n = counts[k]
     if n < buf.shape[0]:
         for c in range(buf.shape[1]):

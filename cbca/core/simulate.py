@@ -185,8 +185,12 @@ def _new_motion(X0, V0, TRJ, dt, n_bp):
         if int(TRJ[i, 0]) == KIND_HARMONIC:
             kmax = max(kmax, int(TRJ[i, 1]))
     B = np.empty((N_PLANES, N, n))
-    B[PL_X] = X0
-    B[PL_V] = V0
+    # element loops, not B[PL_X] = X0: a slice assignment compiles numba's shape-mismatch
+    # message (its string formatting): ~2.5 s of a cold run (benchmarks/README.md, start-up)
+    for i in range(N):
+        for c in range(n):
+            B[PL_X, i, c] = X0[i, c]
+            B[PL_V, i, c] = V0[i, c]
     mo = Motion(
         B,
         B[PL_X],
@@ -570,7 +574,7 @@ def _run(
     status = STATUS_OK
     status_t = 0.0
     status_agent = -1
-    n_rec = 0
+    n_rec = np.int64(0)  # not the literal 0: record_state would compile for it as well
     next_rec = 0  # the next recorded step (every record_every-th, and the last)
     next_poll = 0  # the next step at which the control array is read
     nxt_min = earliest(sch)  # the earliest next sample instant of all observers

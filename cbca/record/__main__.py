@@ -1,5 +1,6 @@
-"""``python -m cbca.record FILE.rrd``: open a recording in the Rerun viewer, paused at its
-closest approach (a plain ``rerun FILE.rrd`` opens at t = 0)."""
+"""``python -m cbca.record FILE.rrd``: ``cbca view FILE.rrd`` under its older name (open a
+recording in the Rerun viewer, paused at its closest approach; a plain ``rerun FILE.rrd``
+opens at t = 0)."""
 
 from __future__ import annotations
 

@@ -8,8 +8,8 @@ W, or a few seconds before, to a little after the closest approach) selected.
 Rerun 0.41's blueprint has no field for the time cursor (only the play state, the loop
 mode and a time selection), so a file opened as ``rerun FILE.rrd`` shows t = 0 with the
 closest approach drawn statically (see :mod:`cbca.record.rerun.world`); the viewers cbca
-drives itself are moved to the closest approach: ``--spawn`` and ``python -m cbca.record
-FILE`` (:func:`cbca.record.rerun.recorder.view`) through Rerun's viewer client, the
+drives itself are moved to the closest approach: ``--spawn`` and ``cbca view FILE``
+(:func:`cbca.record.rerun.recorder.view`) through Rerun's viewer client, the
 notebook viewer (:func:`cbca.record.show`) through its time control.
 """
 

@@ -262,23 +262,30 @@ def _rerun_executable() -> str | None:
     return shutil.which("rerun", path=os.path.dirname(sys.executable)) or shutil.which("rerun")
 
 
-def start_viewer(port: int) -> subprocess.Popen | None:
+#: What to do without a display, by what asked for a viewer.
+_NO_DISPLAY = {
+    "--spawn": "use --out to write recordings and open them later, or --connect to a viewer "
+    "that runs elsewhere (--spawn found no display and no viewer listening on that port)",
+    "view": "open the file on a machine with one (cbca view found no display and no viewer "
+    "listening on that port; --port names another)",
+}
+
+
+def start_viewer(port: int, purpose: str = "--spawn") -> subprocess.Popen | None:
     """Start a viewer listening on ``port`` unless one already does; RecordingError at once
     when none can be started (no display, no executable, it exits or never listens). A
-    viewer that fails is reaped: no process is left behind."""
+    viewer that fails is reaped: no process is left behind. ``purpose`` ("--spawn" or
+    "view") words the error."""
     where = f"rerun+http://127.0.0.1:{port}/proxy"
     if _listening(port):
         return None
     if not _has_display():
         raise RecordingError(
-            where,
-            "no display: set DISPLAY (or WAYLAND_DISPLAY), or use --out to write recordings "
-            "and open them later, or --connect to a viewer that runs elsewhere (--spawn "
-            "found no display and no viewer listening on that port)",
+            where, f"no display: set DISPLAY (or WAYLAND_DISPLAY), or {_NO_DISPLAY[purpose]}"
         )
     exe = _rerun_executable()
     if exe is None:
-        raise RecordingError(where, "cannot start a viewer (--spawn): no 'rerun' executable")
+        raise RecordingError(where, f"cannot start a viewer ({purpose}): no 'rerun' executable")
     log = tempfile.TemporaryFile()
     env = dict(os.environ, RERUN_APP_ONLY="true")
     proc = subprocess.Popen(
@@ -412,7 +419,7 @@ def view(path: str | Path, *, port: int = DEFAULT_PORT) -> None:
         t = story_time(path)
     except Exception as e:  # noqa: BLE001 - any reason it does not read
         raise RecordingError(path, f"not a readable recording ({e})") from None
-    start_viewer(port)
+    start_viewer(port, "view")
     from rerun.experimental import ViewerClient
 
     client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
