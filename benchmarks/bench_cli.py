@@ -7,6 +7,10 @@ where a warm run's time goes (imports, numba's cache loads, counts of overloads 
     python benchmarks/bench_cli.py --quick    # smoke run (CI): warm runs, one repetition
 
 On a loaded machine trust the shares of the breakdown (and the counts) more than wall times.
+
+Warm means every cache a normal install fills: numba's and Python's bytecode (``__pycache__``).
+The commands run without PYTHONDONTWRITEBYTECODE (which some shells and containers set:
+with it, every start compiles cbca's ~60 modules from source again, ~0.1 s).
 """
 
 from __future__ import annotations
@@ -57,10 +61,17 @@ print(json.dumps({"laps": laps, "loads": loads, "sim": sim}))
 
 
 #: The floor of any warm start that runs numba code: import numba and load one trivial
-#: cache=True function from numba's cache. Run from a scratch folder, which holds it.
+#: cache=True function from numba's cache. Run from a scratch folder, which holds it;
+#: argv[1] "light": loaded the way cbca loads its own (cbca.core._jit.light_load).
 FLOOR = r"""
+import sys
 import numba
+if sys.argv[1:] == ["light"]:
+    from cbca.core._jit import light_load
+else:
+    light_load = lambda f: f
 @numba.njit("f8(f8)", cache=True)
+@light_load
 def f(x):
     return x + 1.0
 f(1.0)
@@ -122,10 +133,11 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
     n = 1 if args.quick else 5
-    env = dict(os.environ)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     run = cbca() + ["run", str(SCENARIO), "--no-record"]
     validate = cbca() + ["validate", str(SCENARIO)]
-    wall(run, env, 1)  # fill the cache
+    for cmd in (run, validate, cbca() + ["--help"]):
+        wall(cmd, env, 1)  # fill numba's cache and the bytecode caches
     sim = simulation_time(n)
     rows = [
         ("cbca --help", *wall(cbca() + ["--help"], env, n), "<= 0.3 s"),
@@ -137,11 +149,12 @@ def main() -> None:
         script = Path(d) / "floor.py"
         script.write_text(FLOOR)
         floor_env = dict(env, NUMBA_CACHE_DIR=str(Path(d) / "cache"))
-        cmd = [sys.executable, str(script)]
-        wall(cmd, floor_env, 1)  # fill the cache
-        rows.append(
-            ("floor: import numba, load 1 cached function", *wall(cmd, floor_env, n), "reported")
-        )
+        for how, label in (("numba", "numba's load"), ("light", "cbca's load")):
+            cmd = [sys.executable, str(script), how]
+            wall(cmd, floor_env, 1)  # fill the cache
+            rows.append(
+                (f"floor: numba + 1 cached fn, {label}", *wall(cmd, floor_env, n), "reported")
+            )
     if not args.quick:
         with tempfile.TemporaryDirectory() as d:
             cold_env = dict(env, NUMBA_CACHE_DIR=d)

@@ -790,7 +790,7 @@ def _headless_viewer():
     skips when this machine cannot run one."""
     import socket
 
-    from cbca.record.rerun.recorder import _listening, _rerun_executable
+    from cbca.record.rerun.recorder import _kill_session, _listening, _rerun_executable
 
     exe = _rerun_executable()
     if exe is None:
@@ -804,12 +804,12 @@ def _headless_viewer():
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         env={**os.environ, "RERUN_APP_ONLY": "true"},
+        start_new_session=True,  # `rerun` may be a launcher: killed with its viewer
     )
     deadline = time.monotonic() + 60
     while not _listening(port):
         if proc.poll() is not None or time.monotonic() > deadline:
-            proc.kill()
-            proc.wait()
+            _kill_session(proc)
             pytest.skip("rerun --headless does not start on this machine")
         time.sleep(0.2)
     return proc, port
@@ -833,6 +833,7 @@ def test_cbca_view_opens_paused_at_the_closest_approach(rec_461):
     from rerun.experimental import ViewerClient
 
     from cbca.record.rerun import TIMELINE
+    from cbca.record.rerun.recorder import _kill_session
 
     result, path = rec_461
     proc, port = _headless_viewer()
@@ -852,8 +853,34 @@ def test_cbca_view_opens_paused_at_the_closest_approach(rec_461):
         t_ns = _cursor(client)[1]
         assert t_ns == pytest.approx(result.closest_pair.min_distance_time * 1e9, abs=1.0)
     finally:
-        proc.kill()
-        proc.wait()
+        _kill_session(proc)
+
+
+def test_each_recording_keeps_its_own_layout_in_one_viewer(rec_461, tmp_path):
+    """A viewer keeps one active blueprint per application: a four-agent recording opened
+    after a two-agent one in the same viewer shows its own views (one T_k tab per observer),
+    not the first one's."""
+    from rerun.experimental import ViewerClient
+
+    from cbca.record.rerun.recorder import _kill_session, view
+    from cbca.scenario import load
+
+    _, first = rec_461
+    scn = load(Path(__file__).resolve().parent.parent / "scenarios" / "swap-four.toml")
+    _, second = _record(tmp_path, scn.agents, 9.0, "swap-four")
+    proc, port = _headless_viewer()
+    try:
+        client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
+        names = []
+        for path in (first, second):
+            view(path, port=port)
+            _cursor(client)
+            names.append({v.name for v in client.get_state().views})
+        assert "Sampling step T_k (s)" in names[0]
+        assert {f"T_k of {a} (s)" for a in "abcd"} <= names[1]
+        assert "Sampling step T_k (s)" not in names[1]
+    finally:
+        _kill_session(proc)
 
 
 def test_cbca_view_refuses_what_it_cannot_open(tmp_path, monkeypatch):

@@ -38,10 +38,17 @@ from cbca.record.rerun.recorder import (  # noqa: E402
     temp_path,
     view,
 )
-from cbca.record.rerun.scene import APPLICATION_ID, TIMELINE, Scene, recording_id  # noqa: E402
+from cbca.record.rerun.scene import (  # noqa: E402
+    APPLICATION_ID,
+    TIMELINE,
+    Scene,
+    application_id,
+    recording_id,
+)
 
 __all__ = [
     "APPLICATION_ID",
+    "application_id",
     "DEFAULT_PORT",
     "TIMELINE",
     "RerunRecorder",

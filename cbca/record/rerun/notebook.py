@@ -24,7 +24,7 @@ import rerun as rr
 from cbca.record import DEFAULT_RECORD_RATE, RunInfo
 from cbca.record.rerun.blueprint import blueprint
 from cbca.record.rerun.recorder import log_run
-from cbca.record.rerun.scene import APPLICATION_ID, TIMELINE, Scene, recording_id
+from cbca.record.rerun.scene import TIMELINE, Scene, application_id, recording_id
 
 
 def run_info(result, scenario: Any = None, *, agents=None, name: str | None = None) -> RunInfo:
@@ -46,7 +46,9 @@ def recording(result, scenario: Any = None, *, agents=None, name: str | None = N
     that buffers it in memory until a viewer (or sink) takes it."""
     scene = Scene.build(run_info(result, scenario, agents=agents, name=name), result)
     rec = rr.RecordingStream(
-        APPLICATION_ID, recording_id=recording_id(scene.run.stem), send_properties=False
+        application_id(scene.run.stem),
+        recording_id=recording_id(scene.run.stem),
+        send_properties=False,
     )
     log_run(rec, scene)
     return rec, scene

@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 import re
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -33,7 +34,7 @@ from cbca.record import RunInfo
 from cbca.record.rerun.blueprint import blueprint
 from cbca.record.rerun.document import document
 from cbca.record.rerun.events import log_events
-from cbca.record.rerun.scene import APPLICATION_ID, TIMELINE, Scene, recording_id
+from cbca.record.rerun.scene import TIMELINE, Scene, application_id, recording_id
 from cbca.record.rerun.series import log_controls, log_distances, log_sampling_steps
 from cbca.record.rerun.world import (
     log_agents,
@@ -83,7 +84,9 @@ def log_run(rec: rr.RecordingStream, scene: Scene) -> None:
 
 def _stream_for(scene: Scene) -> rr.RecordingStream:
     return rr.RecordingStream(
-        APPLICATION_ID, recording_id=recording_id(scene.run.stem), send_properties=False
+        application_id(scene.run.stem),
+        recording_id=recording_id(scene.run.stem),
+        send_properties=False,
     )
 
 
@@ -305,15 +308,25 @@ def start_viewer(port: int, purpose: str = "--spawn") -> subprocess.Popen | None
             break
         time.sleep(0.1)
     if proc.poll() is None:
-        proc.kill()
-        proc.wait()
+        # the whole session: `rerun` may be a Python launcher whose child is the viewer
+        _kill_session(proc)
         why = f"the viewer did not listen within {VIEWER_START_TIMEOUT:g} s"
     else:
         log.seek(0)
         tail = log.read().decode(errors="replace").strip().splitlines()[-1:]
         why = f"the viewer exited with code {proc.returncode}" + (f": {tail[0]}" if tail else "")
     log.close()
-    raise RecordingError(where, f"cannot start a viewer (--spawn): {why}")
+    raise RecordingError(where, f"cannot start a viewer ({purpose}): {why}")
+
+
+def _kill_session(proc: subprocess.Popen) -> None:
+    """Kill a process started with ``start_new_session=True`` and everything it started,
+    and reap it."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        proc.kill()
+    proc.wait()
 
 
 def _open_on_story(url: str, scene: Scene) -> None:
@@ -384,7 +397,9 @@ class RerunRecorder:
 
     def _stream(self, url: str, scene: Scene) -> None:
         rec = rr.RecordingStream(
-            APPLICATION_ID, recording_id=recording_id(scene.run.stem), send_properties=False
+            application_id(scene.run.stem),
+            recording_id=recording_id(scene.run.stem),
+            send_properties=False,
         )
         # a viewer that cannot be reached costs rerun's connection timeout, never the file
         sinks: list[Any] = [rr.GrpcSink(url)]

@@ -21,6 +21,7 @@ from rerun.encodings import Vec2DBatch, Vec3DBatch
 from cbca.api.trajectories import SetPoint
 from cbca.record import RunInfo
 
+#: The prefix of every recording's application id (``cbca/<stem>``, application_id).
 APPLICATION_ID = "cbca"
 TIMELINE = "sim_time"
 
@@ -57,6 +58,14 @@ MAX_PATH_POINTS = 4000  # points of a drawn desired trajectory
 #: Their distances, observations and sampling steps are drawn, and the time series of
 #: their agents; every pair's minimum stays in one series and in the events.
 MAX_PAIRS_SHOWN = 20
+
+
+def application_id(stem: str) -> str:
+    """The application id of a stem's recordings: one per scenario, because a Rerun viewer
+    keeps one active blueprint per application. With one id for all, a second recording
+    opened in the same viewer (``cbca view``, ``rerun a.rrd b.rrd``, ``--spawn`` of several
+    scenarios) was shown with the first one's layout: its series, its bounds."""
+    return f"{APPLICATION_ID}/{stem}"
 
 
 def recording_id(stem: str) -> str:
