@@ -124,3 +124,17 @@ def test_a_plugin_kernel_using_numbas_c_helpers_loads_light_and_runs(tmp_path):
     assert cold["hits"] == 0 and warm["hits"] == 1 and warm["entry_light"]
     for r in (cold, warm):
         assert r["out"] == [float(v) for v in r["expect"]]
+
+
+# -- layering: the scan loop stands on its own -----------------------------------------------
+
+
+def test_the_scan_loop_imports_no_per_pair_loop():
+    """cbca.core.scan imports the run state it shares with the per-pair loop from
+    cbca.core.motion, not from cbca.core.simulate: importing (compiling) it compiles no
+    per-pair loop."""
+    code = (
+        "import json, sys\nimport cbca.core.scan\n"
+        "print(json.dumps({'pair': 'cbca.core.simulate' in sys.modules}))"
+    )
+    assert _run(code) == {"pair": False}

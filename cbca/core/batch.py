@@ -24,7 +24,8 @@ from cbca.core._jit import (
     jit_sig,
 )
 from cbca.core.layout import N_AS, N_TABLES, TABLE_COLS, Records, Tables
-from cbca.core.simulate import _AGENTS_T, CONTROL_LEN, simulate
+from cbca.core.motion import AGENTS_T, CONTROL_LEN
+from cbca.core.simulate import simulate
 
 f8_4d = types.float64[:, :, :, ::1]
 i8_2d = types.int64[:, ::1]
@@ -32,7 +33,7 @@ i8_2d = types.int64[:, ::1]
 _SIGNATURE = types.void(
     types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS),
     types.UniTuple(LAW_T, N_LAW_SLOTS),
-    _AGENTS_T,
+    AGENTS_T,
     f8_3d,  # X0s (B, N, n)
     f8_3d,  # V0s (B, N, n)
     f8_1d,  # pair r

@@ -77,6 +77,20 @@ from cbca.core.layout import (
     STATUS_OK,
     T_OBS,
 )
+from cbca.core.motion import (
+    AGENTS_T,
+    CONTROL_LEN,
+    CTL_STEPS,
+    CTL_STOP,
+    POLL_EVERY,
+    RECORDS_T,
+    TABLES_T,
+    TRIG_EXACT_EVERY,
+    first_nonfinite,
+    new_motion,
+    new_stats,
+    run_thresholds,
+)
 from cbca.core.pairs import (
     CELL_MIN_AGENTS,
     build_lists,
@@ -96,20 +110,6 @@ from cbca.core.record import (
     put,
     record_state,
     update_stats,
-)
-from cbca.core.simulate import (
-    _AGENTS_T,
-    _RECORDS_T,
-    _TABLES_T,
-    CONTROL_LEN,
-    CTL_STEPS,
-    CTL_STOP,
-    POLL_EVERY,
-    TRIG_EXACT_EVERY,
-    _first_nonfinite,
-    _new_motion,
-    _new_stats,
-    _thresholds,
 )
 from cbca.core.trajectory import desired3_pair, desired_cached
 
@@ -727,7 +727,7 @@ def _run_scan(
                 X[i, c] = mo.Xn[i, c]
                 V[i, c] = mo.Vn[i, c]
         s += 1
-        bad = _first_nonfinite(N, n, X, V)
+        bad = first_nonfinite(N, n, X, V)
         if bad >= 0:
             status = STATUS_NONFINITE
             status_t = s * dt
@@ -755,7 +755,7 @@ _SCAN_RESULT_T = types.Tuple(
 _SCAN_SIGNATURE = _SCAN_RESULT_T(
     types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS),
     types.UniTuple(LAW_T, N_LAW_SLOTS),
-    _AGENTS_T,
+    AGENTS_T,
     f8_2d,  # X0
     f8_2d,  # V0
     f8_1d,  # pair r
@@ -763,8 +763,8 @@ _SCAN_SIGNATURE = _SCAN_RESULT_T(
     f8,  # dt
     i8,  # n_steps
     i8,  # record_every
-    _RECORDS_T,
-    _TABLES_T,
+    RECORDS_T,
+    TABLES_T,
     i8_1d,  # control (CONTROL_LEN,)
     i8,  # K: capacity of held samples per observer
     f8_1d,  # out: certificate, first failing instant per pair (-1: never)
@@ -803,10 +803,10 @@ def simulate_scan(
     """
     N = X0.shape[0]
     n = X0.shape[1]
-    mo = _new_motion(X0, V0, ag.TRJ, dt, ag.BP.shape[1])
+    mo = new_motion(X0, V0, ag.TRJ, dt, ag.BP.shape[1])
     sw = new_sweeps(N, n, K, ag.SP, ag.kind, dt)
-    thr = _thresholds(ag)
-    stats = _new_stats(N)
+    thr = run_thresholds(ag)
+    stats = new_stats(N)
     cut = _sweep_cut(ag.kind, ag.SP)
     pcut = min(cut, _pair_cut(ag.kind, ag.SP)) if N > CELL_MIN_AGENTS else cut
     pr = new_pairs(mo.X, pair_r, pair_rbar, pcut)

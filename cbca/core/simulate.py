@@ -38,7 +38,6 @@ Control
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import types
@@ -52,7 +51,6 @@ from cbca.core._jit import (
     f8,
     f8_1d,
     f8_2d,
-    f8_3d,
     i8,
     i8_1d,
     jit,
@@ -62,21 +60,28 @@ from cbca.core.integrate import rk4_alone, rk4_stage, rk4_sum, stage_step, stage
 from cbca.core.law import control as law_control
 from cbca.core.law import feedforward_norm, gamma_of, h_gamma, terms
 from cbca.core.layout import (
-    AS_T_45_EXCEED,
-    AS_T_SPEED_EXCEED,
     KIND_STRATEGY,
-    N_AS,
     N_TABLES,
     SP_DEADLOCK,
-    SP_MU,
-    SP_MU_G,
     STATUS_BEHAVIOUR,
     STATUS_INTERRUPTED,
     STATUS_NONFINITE,
     STATUS_OK,
-    Agents,
-    Records,
-    Tables,
+)
+from cbca.core.motion import (
+    AGENTS_T,
+    CONTROL_LEN,
+    CTL_STEPS,
+    CTL_STOP,
+    POLL_EVERY,
+    RECORDS_T,
+    TABLES_T,
+    TRIG_EXACT_EVERY,
+    first_nonfinite,
+    new_motion,
+    new_stats,
+    run_thresholds,
+    with_planes,
 )
 from cbca.core.observe import EPS_T, earliest, new_schedules, observe, positions_inside
 from cbca.core.pairs import CELL_MIN_AGENTS, new_pairs, pair_minima
@@ -89,158 +94,18 @@ from cbca.core.record import (
     record_state,
     update_stats,
 )
-from cbca.core.trajectory import KIND_HARMONIC, desired_cached, desired_pairs, harmonic_rotation
+from cbca.core.trajectory import desired_cached, desired_pairs
 
-TRIG_EXACT_EVERY = 64  # desired trajectories' sines evaluated afresh every this many steps
-POLL_EVERY = 4096  # steps between two looks at the control array
-
-# The control array shared with the caller.
-CTL_STOP = 0  # set to 1 by the caller: stop at the next poll
-CTL_STEPS = 1  # written by the core: steps done
-CONTROL_LEN = 2
-
-__all__ = ["CELL_MIN_AGENTS", "simulate"]
-
-
-# Planes of the step loop's state block (one (N_PLANES, N, n) array): the per-agent state
-# and scratch arrays of one step are views of it, so that they share one shape and the
-# compiled loops index all of them with one offset per agent and component (separate
-# arrays give every one its own shape and stride: more live values, spilled in the loops).
-PL_X = 0  # positions at the step's start
-PL_V = 1  # velocities
-PL_XVS = 2  # 2 planes: stage positions, then velocities (behaviour entries)
-PL_XN = 4  # positions at the step's end (pass 2 writes its redone agents)
-PL_VN = 5
-PL_QN = 6  # velocity estimate at the step's end, for the Hermite paths
-PL_KX = 7  # 4 planes: RK4 stage derivatives, velocities ...
-PL_KV = 11  # 4 planes: ... and accelerations
-PL_PREVX = 15  # the previous step's start and k1 (pair minima)
-PL_PREVQ = 16
-N_PLANES = 17
-
-
-class Motion(NamedTuple):
-    """The step loop's state and scratch arrays (allocated once per run)."""
-
-    B: np.ndarray  # (N_PLANES, N, n) the block the following (N, n) planes are views of
-    X: np.ndarray  # (N, n) positions at the step's start
-    V: np.ndarray  # (N, n) velocities
-    XVs: np.ndarray  # (2, N, n) stage positions, then velocities (behaviour entries)
-    Xn: np.ndarray  # (N, n) positions at the step's end (pass 2 writes its redone agents)
-    Vn: np.ndarray
-    Qn: np.ndarray  # (N, n) velocity estimate at the step's end, for the Hermite paths
-    KX: np.ndarray  # (4, N, n) RK4 stage derivatives: velocities ...
-    KV: np.ndarray  # ... and accelerations
-    prevX: np.ndarray  # (N, n) the previous step's start and k1 (pair minima)
-    prevQ: np.ndarray
-    DC: np.ndarray  # (N, 20) desired-state cache: two slots, times in columns 9, 19
-    ROT: np.ndarray  # (N, 4K) cos, sin of w_k dt/2 and w_k dt (desired3_pair)
-    TRIG: np.ndarray  # (N, 2K) cos, sin of w_k t at the last step's end
-    aux: np.ndarray  # (N, 3) per strategy agent at k1: ||ua||, (4.5) norm, coincidences
-    gam: np.ndarray  # (N,) gamma of (4.24), held over each (sub)step
-    pos: np.ndarray  # (N, 3) everyone's positions at a sample instant
-    y3: np.ndarray  # (3,) scratch
-    row: np.ndarray  # (9,) scratch row of an event table
-    kx: np.ndarray  # (4, 3) one agent's RK4 stages in pass 2
-    kv: np.ndarray
-    io: np.ndarray  # a behaviour entry's desired (3n), out (2n), params
-
-
-@jit(_nrt=False, inline="always")
-def _with_planes(B, mo):
-    """``mo`` with its state arrays as views of the block B, made where they are used: the
-    views then share B's shape in the compiled code (see N_PLANES)."""
-    return Motion(
-        B,
-        B[PL_X],
-        B[PL_V],
-        B[PL_XVS : PL_XVS + 2],
-        B[PL_XN],
-        B[PL_VN],
-        B[PL_QN],
-        B[PL_KX : PL_KX + 4],
-        B[PL_KV : PL_KV + 4],
-        B[PL_PREVX],
-        B[PL_PREVQ],
-        mo.DC,
-        mo.ROT,
-        mo.TRIG,
-        mo.aux,
-        mo.gam,
-        mo.pos,
-        mo.y3,
-        mo.row,
-        mo.kx,
-        mo.kv,
-        mo.io,
-    )
-
-
-@jit
-def _new_motion(X0, V0, TRJ, dt, n_bp):
-    N = X0.shape[0]
-    n = X0.shape[1]
-    kmax = 1
-    for i in range(N):
-        if int(TRJ[i, 0]) == KIND_HARMONIC:
-            kmax = max(kmax, int(TRJ[i, 1]))
-    B = np.empty((N_PLANES, N, n))
-    # element loops, not B[PL_X] = X0: a slice assignment compiles numba's shape-mismatch
-    # message (its string formatting): ~2.5 s of a cold run (benchmarks/README.md, start-up)
-    for i in range(N):
-        for c in range(n):
-            B[PL_X, i, c] = X0[i, c]
-            B[PL_V, i, c] = V0[i, c]
-    mo = Motion(
-        B,
-        B[PL_X],
-        B[PL_V],
-        B[PL_XVS : PL_XVS + 2],
-        B[PL_XN],
-        B[PL_VN],
-        B[PL_QN],
-        B[PL_KX : PL_KX + 4],
-        B[PL_KV : PL_KV + 4],
-        B[PL_PREVX],
-        B[PL_PREVQ],
-        np.full((N, 20), np.nan),
-        np.zeros((N, 4 * kmax)),
-        np.zeros((N, 2 * kmax)),
-        np.zeros((N, 3)),
-        np.zeros(N),
-        np.zeros((N, 3)),
-        np.zeros(3),
-        np.zeros(9),
-        np.zeros((4, 3)),
-        np.zeros((4, 3)),
-        np.empty(5 * n + n_bp),
-    )
-    for i in range(N):
-        harmonic_rotation(TRJ[i], dt, mo.ROT[i])
-    return mo
-
-
-@jit
-def _thresholds(ag):
-    """The run-time checks' thresholds: speed limit (squared) and mu - mu_g of (4.5), each
-    with the same relative 1e-9 and absolute 1e-12 of slack."""
-    N = ag.SP.shape[0]
-    speed_thr2 = np.empty(N)
-    lim45 = np.empty(N)
-    for i in range(N):
-        thr = ag.speed_limit[i] * (1.0 + 1e-9) + 1e-12
-        speed_thr2[i] = thr * thr
-        lim45[i] = (ag.SP[i, SP_MU] - ag.SP[i, SP_MU_G]) * (1.0 + 1e-9) + 1e-12
-    return speed_thr2, lim45
-
-
-@jit
-def _new_stats(N):
-    stats = np.zeros((N, N_AS))
-    for i in range(N):
-        stats[i, AS_T_SPEED_EXCEED] = -1.0
-        stats[i, AS_T_45_EXCEED] = -1.0
-    return stats
+# (the control array's layout and TRIG_EXACT_EVERY are cbca.core.motion's, named here too
+# for the callers of this loop)
+__all__ = [
+    "CELL_MIN_AGENTS",
+    "CONTROL_LEN",
+    "CTL_STEPS",
+    "CTL_STOP",
+    "TRIG_EXACT_EVERY",
+    "simulate",
+]
 
 
 @jit(_nrt=False, inline="always")
@@ -322,16 +187,6 @@ def _observe_all(tc, t1, laws, ag, mo, sch, tables, counts, dt):
 
 
 @jit(_nrt=False, inline="always")
-def _first_nonfinite(N, n, X, V):
-    """The first agent whose state is not finite, or -1."""
-    for i in range(N):
-        for c in range(n):
-            if X[i, c] * 0.0 + V[i, c] * 0.0 != 0.0:
-                return i
-    return -1
-
-
-@jit(_nrt=False, inline="always")
 def _update(H, N, n, kind, mo, into_state):
     """The RK4 update of everyone with the samples held at the step's start; the state and
     k1 are kept in prevX, prevQ for the next step's pair minima. ``into_state``: the
@@ -361,7 +216,7 @@ def _update(H, N, n, kind, mo, into_state):
                 mo.Xn[i, c] = xv
                 mo.Vn[i, c] = vv
                 mo.Qn[i, c] = vv if kind[i] == KIND_STRATEGY else KX[3, i, c]
-    return _first_nonfinite(N, n, mo.X, mo.V) if nf != 0.0 else -1
+    return first_nonfinite(N, n, mo.X, mo.V) if nf != 0.0 else -1
 
 
 @jit(_nrt=False)
@@ -453,7 +308,7 @@ def _pass2(tc, t1, H, laws, ag, mo, sch, tables, counts, dt):
         for c in range(n):
             mo.X[i, c] = mo.Xn[i, c]
             mo.V[i, c] = mo.Vn[i, c]
-    return _first_nonfinite(N, n, mo.X, mo.V)
+    return first_nonfinite(N, n, mo.X, mo.V)
 
 
 @jit(_nrt=False, inline="always")
@@ -494,10 +349,6 @@ def _scan_cut(kind, sch):
     return cut + 1.0 if cut > 0.0 else 1e300
 
 
-_AGENTS_T = types.NamedTuple((i8_1d, i8_1d, f8_2d, f8_2d, f8_2d, i8_1d, f8_2d, f8_1d), Agents)
-_RECORDS_T = types.NamedTuple((f8_1d, f8_3d, f8_3d, f8_3d, f8_3d), Records)
-_TABLES_T = types.NamedUniTuple(f8_2d, N_TABLES, Tables)
-
 _RESULT_T = types.Tuple(
     (
         i8,  # status
@@ -515,7 +366,7 @@ _RESULT_T = types.Tuple(
 _SIGNATURE = _RESULT_T(
     types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS),
     types.UniTuple(LAW_T, N_LAW_SLOTS),
-    _AGENTS_T,
+    AGENTS_T,
     f8_2d,  # X0
     f8_2d,  # V0
     f8_1d,  # pair r
@@ -523,8 +374,8 @@ _SIGNATURE = _RESULT_T(
     f8,  # dt
     i8,  # n_steps
     i8,  # record_every
-    _RECORDS_T,
-    _TABLES_T,
+    RECORDS_T,
+    TABLES_T,
     i8_1d,  # control (CONTROL_LEN,)
 )
 
@@ -550,7 +401,7 @@ def _run(
 ):
     """The step loop (no allocation, no reference counting: every array is made by
     :func:`simulate`); returns (status, its time, its agent, records written)."""
-    mo = _with_planes(mo.B, mo)
+    mo = with_planes(mo.B, mo)
     N = mo.X.shape[0]
     n = mo.X.shape[1]
     kind = ag.kind
@@ -685,10 +536,10 @@ def simulate(
     each needed (a count above the capacity means: run again with that capacity).
     """
     N = X0.shape[0]
-    mo = _new_motion(X0, V0, ag.TRJ, dt, ag.BP.shape[1])
+    mo = new_motion(X0, V0, ag.TRJ, dt, ag.BP.shape[1])
     sch = new_schedules(ag.kind, laws, ag.law_slot, ag.LP, ag.SP)
-    thr = _thresholds(ag)
-    stats = _new_stats(N)
+    thr = run_thresholds(ag)
+    stats = new_stats(N)
     cut = _scan_cut(ag.kind, sch)
     pr = new_pairs(mo.X, pair_r, pair_rbar, cut)
     counts = np.zeros(N_TABLES, dtype=np.int64)
