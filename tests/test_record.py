@@ -883,7 +883,7 @@ def test_each_recording_keeps_its_own_layout_in_one_viewer(rec_461, tmp_path):
         _kill_session(proc)
 
 
-def test_cbca_view_refuses_what_it_cannot_open(tmp_path, monkeypatch):
+def test_cbca_view_refuses_what_it_cannot_open(rec_461, tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
     from cbca.cli import app
@@ -897,6 +897,20 @@ def test_cbca_view_refuses_what_it_cannot_open(tmp_path, monkeypatch):
     junk.write_text("not a recording")
     res = runner.invoke(app, ["view", str(junk)])
     assert res.exit_code == 2 and "junk.rrd: not a readable recording" in res.stderr
+    # something that is not a viewer listens on the port (it accepts, never answers): said
+    # within the deadline, not a hang or a traceback
+    import socket
+
+    from cbca.record.rerun import recorder
+
+    monkeypatch.setattr(recorder, "VIEWER_ANSWER_TIMEOUT", 2.0)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen(16)
+        port = s.getsockname()[1]
+        res = runner.invoke(app, ["view", str(rec_461[1]), "--port", str(port)])
+    assert res.exit_code == 2, res.output
+    assert f"no Rerun {__import__('rerun').__version__} viewer answers on port {port}" in res.stderr
 
 
 def test_writer_failure_falls_back_to_bytes_written_by_python(rec_violation, tmp_path, monkeypatch):

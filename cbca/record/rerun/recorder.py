@@ -21,6 +21,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -329,6 +330,32 @@ def _kill_session(proc: subprocess.Popen) -> None:
     proc.wait()
 
 
+#: How long a call to a viewer's control API may take (s): its client sets no deadline, so a
+#: port whose listener accepts but never answers would otherwise hang the command.
+VIEWER_ANSWER_TIMEOUT = 20.0
+
+
+def _within(seconds: float, fn, *args, **kwargs):
+    """``fn(*args, **kwargs)`` in a daemon thread; TimeoutError when it has not returned
+    within ``seconds`` (the thread is left to the process's exit), its exception if any."""
+    out: dict = {}
+
+    def call() -> None:
+        try:
+            out["value"] = fn(*args, **kwargs)
+        except BaseException as e:  # noqa: BLE001 - handed to the caller
+            out["error"] = e
+
+    worker = threading.Thread(target=call, name="cbca-viewer-call", daemon=True)
+    worker.start()
+    worker.join(seconds)
+    if worker.is_alive():
+        raise TimeoutError(f"no answer within {seconds:g} s")
+    if "error" in out:
+        raise out["error"]
+    return out.get("value")
+
+
 def _open_on_story(url: str, scene: Scene) -> None:
     """Move a viewer's time cursor to the closest approach, paused (best effort: Rerun's
     viewer client is experimental)."""
@@ -340,7 +367,11 @@ def _open_on_story(url: str, scene: Scene) -> None:
     try:
         from rerun.experimental import ViewerClient
 
-        ViewerClient.connect(url).set_time(TIMELINE, duration=scene.story.t, play_state="paused")
+        def place() -> None:
+            client = ViewerClient.connect(url)
+            client.set_time(TIMELINE, duration=scene.story.t, play_state="paused")
+
+        _within(VIEWER_ANSWER_TIMEOUT, place)
     except Exception:  # noqa: BLE001, S110 - the recording is sent either way
         pass
 
@@ -437,15 +468,36 @@ def view(path: str | Path, *, port: int = DEFAULT_PORT) -> None:
     start_viewer(port, "view")
     from rerun.experimental import ViewerClient
 
-    client = ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
-    client.open(str(path))
+    url = f"rerun+http://127.0.0.1:{port}/proxy"
+
+    def connect_and_open():
+        client = ViewerClient.connect(url)
+        client.open(str(path))
+        return client
+
+    try:
+        client = _within(VIEWER_ANSWER_TIMEOUT, connect_and_open)
+    except Exception as e:  # noqa: BLE001 - whatever listens there is not a viewer we can drive
+        raise RecordingError(
+            path,
+            f"no Rerun {rr.__version__} viewer answers on port {port} ({type(e).__name__}: "
+            f"{e}); close what listens there or name another with --port",
+        ) from None
     if t is not None:
         deadline = time.monotonic() + 10.0
         while True:  # the cursor is placed once the recording has loaded
             try:
-                client.set_time(TIMELINE, duration=t, play_state="paused")
+                _within(
+                    VIEWER_ANSWER_TIMEOUT,
+                    client.set_time,
+                    TIMELINE,
+                    duration=t,
+                    play_state="paused",
+                )
                 return
-            except Exception:  # noqa: BLE001 - not loaded yet
+            except Exception as e:  # noqa: BLE001 - not loaded yet
                 if time.monotonic() > deadline:
-                    raise
+                    raise RecordingError(
+                        path, f"opened, but the viewer did not take the time cursor: {e}"
+                    ) from None
                 time.sleep(0.2)
