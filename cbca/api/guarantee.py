@@ -144,16 +144,7 @@ def pair_guarantees(
                 cooperative=True,
                 mu_y=t.mu,
             )
-            g.chapter += initial_conditions(
-                distance=d0,
-                r_bar=s.r_bar,
-                r=s.r,
-                speed_x=A.speed0,
-                eta_x=s.eta_x,
-                speed_y=B.speed0,
-                eta_y=t.eta_x,
-            )
-            g.chapter += _tracking(A, duration, n) + _tracking(B, duration, n)
+            g.chapter += _start_and_tracking(A, B, d0, duration, n)
             g.extra = _sampling(A, d0, True) + _sampling(B, d0, True)
             if s.eta_y + 1e-12 < t.eta_x or t.eta_y + 1e-12 < s.eta_x:
                 g.notes.append(
@@ -204,6 +195,22 @@ def pair_guarantees(
     return out
 
 
+def _start_and_tracking(A: Agent, B: Agent, d0: float, duration: float, n: int) -> list:
+    """The initial-state conditions of a pair of strategy agents of the same design, and
+    (4.5) for both: shared by Theorem 4.3 and the crowd bound (K4, Lemma 4.1)."""
+    s, t = A.strategy, B.strategy
+    out = initial_conditions(
+        distance=d0,
+        r_bar=s.r_bar,
+        r=s.r,
+        speed_x=A.speed0,
+        eta_x=s.eta_x,
+        speed_y=B.speed0,
+        eta_y=t.eta_x,
+    )
+    return out + _tracking(A, duration, n) + _tracking(B, duration, n)
+
+
 def _crowd(A: Agent, B: Agent, d0: float, duration: float, n: int) -> list[Condition] | None:
     """The crowd bound's conditions for a pair of guard agents (docs/multi-agent.md, 4b):
     K1, K2, the sampling conditions of both (K3), the initial state (K4) and (4.5) for both
@@ -216,15 +223,6 @@ def _crowd(A: Agent, B: Agent, d0: float, duration: float, n: int) -> list[Condi
     out = crowd_conditions(
         kappa_x=s.kappa, kappa_y=t.kappa, r=s.r, r_bar=s.r_bar, eta_x=s.eta_x, eta_y=s.eta_y
     )
-    out += initial_conditions(
-        distance=d0,
-        r_bar=s.r_bar,
-        r=s.r,
-        speed_x=A.speed0,
-        eta_x=s.eta_x,
-        speed_y=B.speed0,
-        eta_y=t.eta_x,
-    )
-    out += _tracking(A, duration, n) + _tracking(B, duration, n)
+    out += _start_and_tracking(A, B, d0, duration, n)
     out += _sampling(A, d0, True) + _sampling(B, d0, True)
     return out

@@ -10,6 +10,7 @@ import typer
 
 from cbca.cli import app, resume_gc
 from cbca.cli.common import FilesArg, QuietOpt, _err, _err_safe
+from cbca.record import DEFAULT_PORT
 
 
 @app.command()
@@ -214,7 +215,7 @@ def view(
             max=65535,
             metavar="PORT",
         ),
-    ] = 9876,
+    ] = DEFAULT_PORT,
 ) -> None:
     """Open a recording in the Rerun viewer, paused at its closest approach.
 

@@ -14,7 +14,19 @@ from typing import NamedTuple
 import numpy as np
 from numba import types
 
-from cbca.core._jit import f8_1d, f8_2d, f8_3d, i8_1d, jit
+from cbca.core._jit import (
+    ENTRY_T,
+    LAW_T,
+    N_BEHAVIOUR_SLOTS,
+    N_LAW_SLOTS,
+    f8,
+    f8_1d,
+    f8_2d,
+    f8_3d,
+    i8,
+    i8_1d,
+    jit,
+)
 from cbca.core.layout import (
     AS_T_45_EXCEED,
     AS_T_SPEED_EXCEED,
@@ -191,3 +203,23 @@ def first_nonfinite(N, n, X, V):
 AGENTS_T = types.NamedTuple((i8_1d, i8_1d, f8_2d, f8_2d, f8_2d, i8_1d, f8_2d, f8_1d), Agents)
 RECORDS_T = types.NamedTuple((f8_1d, f8_3d, f8_3d, f8_3d, f8_3d), Records)
 TABLES_T = types.NamedUniTuple(f8_2d, N_TABLES, Tables)
+
+#: The arguments both entry points (cbca.core.simulate.simulate and
+#: cbca.core.scan.simulate_scan) begin with: the kernel and law slots, the agents, the
+#: initial state, the pairs' radii, the time grid, the records, the event tables and the
+#: control array; simulate_scan's own follow them.
+ENTRY_ARGS = (
+    types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS),
+    types.UniTuple(LAW_T, N_LAW_SLOTS),
+    AGENTS_T,
+    f8_2d,  # X0
+    f8_2d,  # V0
+    f8_1d,  # pair r
+    f8_1d,  # pair r_bar
+    f8,  # dt
+    i8,  # n_steps
+    i8,  # record_every
+    RECORDS_T,
+    TABLES_T,
+    i8_1d,  # control (CONTROL_LEN,)
+)

@@ -39,10 +39,6 @@ import numpy as np
 from numba import types
 
 from cbca.core._jit import (
-    ENTRY_T,
-    LAW_T,
-    N_BEHAVIOUR_SLOTS,
-    N_LAW_SLOTS,
     address,
     f8,
     f8_1d,
@@ -78,13 +74,11 @@ from cbca.core.layout import (
     T_OBS,
 )
 from cbca.core.motion import (
-    AGENTS_T,
     CONTROL_LEN,
     CTL_STEPS,
     CTL_STOP,
+    ENTRY_ARGS,
     POLL_EVERY,
-    RECORDS_T,
-    TABLES_T,
     TRIG_EXACT_EVERY,
     first_nonfinite,
     new_motion,
@@ -753,19 +747,7 @@ _SCAN_RESULT_T = types.Tuple(
 )
 
 _SCAN_SIGNATURE = _SCAN_RESULT_T(
-    types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS),
-    types.UniTuple(LAW_T, N_LAW_SLOTS),
-    AGENTS_T,
-    f8_2d,  # X0
-    f8_2d,  # V0
-    f8_1d,  # pair r
-    f8_1d,  # pair r_bar
-    f8,  # dt
-    i8,  # n_steps
-    i8,  # record_every
-    RECORDS_T,
-    TABLES_T,
-    i8_1d,  # control (CONTROL_LEN,)
+    *ENTRY_ARGS,
     i8,  # K: capacity of held samples per observer
     f8_1d,  # out: certificate, first failing instant per pair (-1: never)
     i8_1d,  # out: ... its observer

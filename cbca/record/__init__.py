@@ -16,6 +16,7 @@ if TYPE_CHECKING:
     from cbca.api import Agent, Result
 
 __all__ = [
+    "DEFAULT_PORT",
     "DEFAULT_RECORD_RATE",
     "NullRecorder",
     "Recorder",
@@ -26,6 +27,9 @@ __all__ = [
 
 #: Rate of the continuous quantities in a recording, in samples per simulated second (Hz).
 DEFAULT_RECORD_RATE = 100.0
+
+#: The port of the Rerun viewer that --spawn starts and cbca view uses.
+DEFAULT_PORT = 9876
 
 
 @dataclass

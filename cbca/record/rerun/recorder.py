@@ -31,7 +31,7 @@ from urllib.parse import urlsplit
 import rerun as rr
 
 from cbca.errors import RecordingError
-from cbca.record import RunInfo
+from cbca.record import DEFAULT_PORT, RunInfo
 from cbca.record.rerun.blueprint import blueprint
 from cbca.record.rerun.document import document
 from cbca.record.rerun.events import log_events
@@ -45,7 +45,6 @@ from cbca.record.rerun.world import (
     log_story,
 )
 
-DEFAULT_PORT = 9876
 VIEWER_START_TIMEOUT = 20.0  # s for a spawned viewer to listen (software rendering is slow)
 
 # the temporary name of a recording being written: .<stem>.rrd.<pid>.partial
