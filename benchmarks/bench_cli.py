@@ -3,8 +3,14 @@
 (without --quick) cold (an empty numba cache), with the simulation's own time beside them and
 where a warm run's time goes (imports, numba's cache loads, counts of overloads loaded).
 
-    python benchmarks/bench_cli.py            # the figures (the cold run compiles: ~30 s)
+    python benchmarks/bench_cli.py            # the figures (the cold run compiles: ~20 s)
     python benchmarks/bench_cli.py --quick    # smoke run (CI): warm runs, one repetition
+    python benchmarks/bench_cli.py --against ../old   # also: the cold run of that checkout
+
+``--against PATH`` runs the cold first run of another checkout of cbca too (on PYTHONPATH,
+each with an empty numba cache of its own), in turns with this tree's, ``--cold N`` times
+each (default 2), and prints the ratio of the medians: the machine's speed swings by a
+quarter over a day, the ratio much less.
 
 On a loaded machine trust the shares of the breakdown (and the counts) more than wall times.
 
@@ -83,14 +89,14 @@ def cbca() -> list[str]:
     return [exe] if exe else [sys.executable, "-m", "cbca.cli"]
 
 
-def wall(cmd, env, repeat=5, ok=(0,)):
+def wall(cmd, env, repeat=5, ok=(0,), cwd=ROOT):
     """Median wall time and median CPU time (user + system) of `repeat` fresh processes. On a
     loaded machine the CPU time is the steadier figure."""
     times, cpus = [], []
     for _ in range(repeat):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t = time.perf_counter()
-        p = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=ROOT)
+        p = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=cwd)
         times.append(time.perf_counter() - t)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
@@ -131,6 +137,8 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--against", metavar="PATH", help="also the cold run of this checkout")
+    ap.add_argument("--cold", type=int, default=0, metavar="N", help="cold runs of each")
     args = ap.parse_args()
     n = 1 if args.quick else 5
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
@@ -155,14 +163,33 @@ def main() -> None:
             rows.append(
                 (f"floor: numba + 1 cached fn, {label}", *wall(cmd, floor_env, n), "reported")
             )
+    ratio = None
     if not args.quick:
-        with tempfile.TemporaryDirectory() as d:
-            cold_env = dict(env, NUMBA_CACHE_DIR=d)
-            cold = wall(run, cold_env, 1)
-            rows.append(("cbca run 4.6.1 --no-record, cold cache", *cold, "<= 20 s"))
+        k = args.cold or (2 if args.against else 1)
+        mine, theirs = [], []
+        for i in range(k):
+            turn = [(mine, run, env, ROOT)]
+            if args.against:
+                there = Path(args.against).resolve()  # (its folder first on sys.path too)
+                other = dict(env, PYTHONPATH=str(there))
+                other_run = [sys.executable, "-m", "cbca.cli", "run", str(SCENARIO), "--no-record"]
+                turn.append((theirs, other_run, other, there))
+            for out, cmd, e, cwd in turn if i % 2 == 0 else turn[::-1]:
+                with tempfile.TemporaryDirectory() as d:
+                    out.append(wall(cmd, dict(e, NUMBA_CACHE_DIR=d), 1, cwd=cwd))
+        med = lambda xs, j: statistics.median(x[j] for x in xs)  # noqa: E731
+        rows.append(
+            (f"cbca run 4.6.1 --no-record, cold cache ({k}x)", med(mine, 0), med(mine, 1),
+             "<= 20 s")
+        )  # fmt: skip
+        if theirs:
+            rows.append((f"  the same, {args.against}", med(theirs, 0), med(theirs, 1), "baseline"))
+            ratio = med(mine, 0) / med(theirs, 0)
     print(f"{'':<44}{'wall':>8}    {'cpu':>8}")
     for name, t, cpu, target in rows:
         print(f"{name:<44}{t:8.3f} s  {cpu:8.3f} s   target {target}")
+    if ratio is not None:
+        print(f"cold run, this tree / {args.against}: {ratio:.3f} (medians, in turns)")
     b = breakdown(env)
     print("\nwhere a warm `cbca run` goes (one fresh process):")
     for name, t in b["laps"].items():

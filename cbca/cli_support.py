@@ -99,8 +99,8 @@ def spawn_problem() -> str | None:
 
 def core_cache_cold() -> bool:
     """Whether the numba core has no cached compilation yet, so that the first run compiles
-    it (~30 s). A guess from file names and times, without importing numba: the index of the
-    core's ``simulate`` older than its source (or absent) in numba's cache folders."""
+    it (~20 s). A guess from file names and times, without importing numba: the index of the
+    core's step loop (``_run``) older than its source (or absent) in numba's cache folders."""
     import cbca
 
     src = Path(cbca.__file__).parent / "core" / "simulate.py"
@@ -113,7 +113,7 @@ def core_cache_cold() -> bool:
     else:
         dirs = [str(src.parent / "__pycache__"), os.path.expanduser("~/.cache/numba/*")]
     for d in dirs:
-        for idx in glob.glob(os.path.join(d, "simulate.simulate-*.nbi")):
+        for idx in glob.glob(os.path.join(d, "simulate._run-*.nbi")):
             try:
                 if os.stat(idx).st_mtime >= src_mtime:
                     return False

@@ -12,7 +12,10 @@ import pytest
 from cbca.api import Circle, FigureEight, Line, SetPoint, Waypoints, simulate, simulate_batch
 from cbca.api.examples import example_461
 from cbca.api.trajectories import evaluate, sup_feedforward
-from cbca.core.trajectory import desired3
+from cbca.core import trajectory
+from cbca.core._jit import python_entry
+
+desired3 = python_entry(trajectory.desired3)  # (no Python entry of its own)
 
 TRAJECTORIES = [
     Circle((0.0, 0.0), 20.0, 0.1),

@@ -277,7 +277,7 @@ def test_a_cold_cache_shows_the_compiling_step(tmp_path, monkeypatch):
     res = cli("run", write(tmp_path / "s.toml", small("s")), "--no-record")
     assert res.exit_code == 0
     assert warmed == [1]
-    assert "compiling the numba core (first run only, ~30 s)" in res.stderr
+    assert "compiling the numba core (first run only, ~20 s)" in res.stderr
 
 
 def test_cold_cache_detection(tmp_path, monkeypatch):
@@ -491,8 +491,8 @@ def test_validate_does_not_import_numba():
 
 
 def test_a_run_loads_only_what_it_needs():
-    """A run of two built-in behaviours compiles or loads their kernels only
-    (cbca.behaviours.kernels)."""
+    """A run of one built-in behaviour compiles or loads its kernel only
+    (cbca.behaviours.kernels): the unused slots repeat its entry, no idle kernel."""
     code = (
         "from cbca.scenario import load\nfrom cbca.api import simulate\n"
         "sc = load('scenarios/paper-4.6.1-noncooperative.toml')\n"
@@ -502,10 +502,7 @@ def test_a_run_loads_only_what_it_needs():
     )
     mods = _modules_after(code)
     assert "cbca.core.simulate" in mods
-    assert {m for m in mods if m.startswith("kernel:")} == {
-        "kernel:trajectory_kinematic",
-        "kernel:idle",
-    }
+    assert {m for m in mods if m.startswith("kernel:")} == {"kernel:trajectory_kinematic"}
 
 
 def test_commands_parse_their_options_without_pydantic():

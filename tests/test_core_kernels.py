@@ -22,16 +22,23 @@ from hypothesis.extra.numpy import arrays
 from cbca.api import Agent, Circle, FigureEight, Line, SetPoint, Strategy, Waypoints, simulate
 from cbca.behaviours import kernels
 from cbca.behaviours.builtin import Cooperative, Pursuing, Scripted, Trajectory
-from cbca.core import layout, sampling
+from cbca.core import avoidance as avoidance_mod
+from cbca.core import geometry, law, layout, sampling, tracking, trajectory
 from cbca.core import simulate as core
-from cbca.core._jit import law_kernel
-from cbca.core.avoidance import avoidance_gain
-from cbca.core.geometry import closest_approach
-from cbca.core.law import avoidance
+from cbca.core._jit import law_kernel, python_entry
 from cbca.core.layout import columns
-from cbca.core.tracking import perpendicular3, saturation_gain
-from cbca.core.trajectory import desired3, desired3_pair, harmonic_rotation
 from cbca.design import math as dmath
+
+# The core's helpers have no Python entry (cbca.core._jit.jit): the tests call them through
+# compiled shims, which the njit adapters below call as they would the helpers.
+avoidance_gain = python_entry(avoidance_mod.avoidance_gain)
+closest_approach = python_entry(geometry.closest_approach)
+avoidance = python_entry(law.avoidance)
+perpendicular3 = python_entry(tracking.perpendicular3)
+saturation_gain = python_entry(tracking.saturation_gain)
+desired3 = python_entry(trajectory.desired3)
+desired3_pair = python_entry(trajectory.desired3_pair)
+harmonic_rotation = python_entry(trajectory.harmonic_rotation)
 
 # The kernels below are the core's own scalar functions, read through small array adapters
 # (the core calls them with scalars, inside its law: cbca.core.law).
@@ -918,8 +925,8 @@ def test_kernels_callable_from_njit(n):
         0.7,
         0.0,
     )
-    for law in (law_kernel(e.kernel) for e in sampling.LAWS.values()):
-        assert _nj_law_as_value(law, 6.0, p) == law(6.0, True, p)
+    for lk in (law_kernel(e.kernel) for e in sampling.LAWS.values()):
+        assert _nj_law_as_value(lk, 6.0, p) == lk(6.0, True, p)
 
     X = as_c(np.arange(2 * n, dtype=float).reshape(2, n))
     V = as_c(np.ones((2, n)))
@@ -972,9 +979,11 @@ def _fresh(args):
 
 
 def test_integrator_callable_from_njit(monkeypatch):
-    @numba.njit(core._SIGNATURE)
+    # core.simulate runs as Python, each step loading its own compiled code; its compiled
+    # twin (what cbca.core.batch's parallel loop calls) gives the same numbers
+    @numba.njit
     def wrapped(behs, laws, ag, X0, V0, pair_r, pair_rbar, dt, n_steps, every, rec, tables, ctl):
-        return core.simulate(
+        return core.simulate_nested(
             behs, laws, ag, X0, V0, pair_r, pair_rbar, dt, n_steps, every, rec, tables, ctl
         )
 
@@ -987,6 +996,17 @@ def test_integrator_callable_from_njit(monkeypatch):
     for t1, t2 in zip(a1[10:12], a2[10:12], strict=True):  # records and event tables
         for x, y in zip(t1, t2, strict=True):
             np.testing.assert_array_equal(x, y)
+
+
+def test_compiled_only_helpers_refuse_python_calls():
+    # the core's helpers carry no CPython wrapper (cbca.core._jit.jit); called from Python
+    # numba would jump to a null address: they raise instead, naming themselves
+    from cbca.core import observe
+
+    with pytest.raises(TypeError, match=r"cbca\.core\.simulate\.simulate_nested is compiled"):
+        core.simulate_nested(*([None] * 13))
+    with pytest.raises(TypeError, match="NUMBA_DISABLE_JIT=1"):
+        observe.position_at(0.0, 0, np.zeros((2, 2)))
 
 
 # ---------------------------------------------------------------------------------------

@@ -19,7 +19,14 @@ from cbca.api.model import Agent
 from cbca.api.trajectories import SetPoint
 from cbca.behaviours.builtin import Cooperative
 from cbca.core import law
+from cbca.core._jit import python_entry
 from cbca.core.layout import N_SP, SP_ETA_Y, SP_H, SP_KAPPA_A, SP_MU, SP_R, SP_r
+
+# (the core's helpers have no Python entry: called through compiled shims)
+guard = python_entry(law.guard)
+avoidance_range = python_entry(law.avoidance_range)
+summed_avoidance = python_entry(law.avoidance)
+staleness_sin = python_entry(law.staleness_sin)
 
 _FIELDS = ("observations", "gamma_switches", "region_events", "agent_stats")
 
@@ -63,8 +70,8 @@ def test_guard_with_one_sample_in_h_is_the_chapter_law_with_it_alone():
     SP, s = _SP()
     # one sample within h (the pair branch), one between h and R
     ntrk, Y = _held((s.h - 0.5, 0.0), (0.0, -(s.h + 0.5)))
-    ua0, ua1, ua2, nua, co, m, nS, br = law.guard(0, 0.1, 0.0, 0.0, 0.0, SP, ntrk, Y, 2)
-    one = law.avoidance_range(0, 0.0, 0.0, 0.0, SP, Y, 0, 1)
+    ua0, ua1, ua2, nua, co, m, nS, br = guard(0, 0.1, 0.0, 0.0, 0.0, SP, ntrk, Y, 2)
+    one = avoidance_range(0, 0.0, 0.0, 0.0, SP, Y, 0, 1)
     assert (ua0, ua1, ua2, nua, co) == one and nS == 1 and br == 0
     assert m == nua == pytest.approx(s.mu)  # w = 1 - m/mu = 0: tracking off
 
@@ -73,10 +80,10 @@ def test_opposing_neighbours_do_not_cancel_into_full_tracking():
     SP, s = _SP()
     d = 0.5 * (s.h + s.R)  # both between h and R, on opposite sides
     ntrk, Y = _held((d, 0.0), (-d, 0.0))
-    summed = law.avoidance(0, 0.0, 0.0, 0.0, SP, ntrk, Y)
+    summed = summed_avoidance(0, 0.0, 0.0, 0.0, SP, ntrk, Y)
     assert summed[3] == pytest.approx(0.0, abs=1e-9)  # the sum cancels: w = 1 (full tracking)
-    ua0, ua1, _, nua, _, m, nS, _ = law.guard(0, 0.0, 0.0, 0.0, 0.0, SP, ntrk, Y, 2)
-    single = law.avoidance_range(0, 0.0, 0.0, 0.0, SP, Y, 0, 1)[3]
+    ua0, ua1, _, nua, _, m, nS, _ = guard(0, 0.0, 0.0, 0.0, 0.0, SP, ntrk, Y, 2)
+    single = avoidance_range(0, 0.0, 0.0, 0.0, SP, Y, 0, 1)[3]
     assert nS == 0 and m == pytest.approx(single) and m > 0
     assert 1.0 - m / s.mu < 1.0 - 0.99 * single / s.mu + 1e-12  # no stronger than one alone
 
@@ -87,19 +94,19 @@ def test_the_cone_points_away_from_every_neighbour_within_h(n):
     age = 0.2
     ys = [(3.6, 0.0, 0.0), (0.0, 3.7, 0.0), (-2.0, 3.0, 0.0)]
     ntrk, Y = _held(*ys)
-    ua0, ua1, ua2, nua, co, m, nS, br = law.guard(0, age, 0.0, 0.0, 0.0, SP, ntrk, Y, n)
+    ua0, ua1, ua2, nua, co, m, nS, br = guard(0, age, 0.0, 0.0, 0.0, SP, ntrk, Y, n)
     assert nS == 3 and br == 0 and nua == pytest.approx(s.mu) and m == s.mu
     c = np.array([ua0, ua1, ua2]) / s.mu
     for y in ys:
         e = -np.array(y) / np.linalg.norm(y)
         d = float(np.linalg.norm(y))
-        assert c @ e >= law.staleness_sin(d, age, s.eta_y, s.r) - 1e-12
+        assert c @ e >= staleness_sin(d, age, s.eta_y, s.r) - 1e-12
 
 
 def test_the_cone_brakes_when_the_neighbours_surround_the_agent():
     SP, s = _SP()
     ntrk, Y = _held((3.5, 0.0), (-3.5, 0.0))  # opposite sides, both within h, stale
-    ua0, ua1, ua2, nua, _, m, nS, br = law.guard(0, 0.3, 0.0, 0.0, 0.0, SP, ntrk, Y, 2)
+    ua0, ua1, ua2, nua, _, m, nS, br = guard(0, 0.3, 0.0, 0.0, 0.0, SP, ntrk, Y, 2)
     assert (ua0, ua1, ua2, nua) == (0.0, 0.0, 0.0, 0.0) and br == 1 and m == s.mu
 
 
@@ -230,7 +237,9 @@ def test_the_scan_core_runs_without_the_jit_and_gives_the_same_numbers(tmp_path)
 
 
 def test_hold_steps_never_lengthen_the_law():
-    from cbca.core.scan import hold_steps
+    from cbca.core import scan
+
+    hold_steps = python_entry(scan.hold_steps)
 
     for T, dt in ((0.25, 0.01), (0.6826, 0.01), (0.25, 0.1), (0.3, 0.1), (1e-3, 0.01), (0.0, 0.1)):
         k = hold_steps(T, dt)

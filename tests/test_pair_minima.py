@@ -15,7 +15,10 @@ from test_core_kernels import S461, agents_461, agents_462
 
 from cbca.api import Agent, Circle, SetPoint, simulate
 from cbca.behaviours.builtin import Pursuing, Scripted, Trajectory
-from cbca.core.geometry import closest_approach
+from cbca.core import geometry
+from cbca.core._jit import python_entry
+
+closest_approach = python_entry(geometry.closest_approach)  # (no Python entry of its own)
 
 
 def _every_step_minimum(res, a, b):

@@ -300,7 +300,10 @@ def _pack_behaviours(agents: list[Agent], names: tuple[str, ...], n: int, lc: _C
             slots.append(k)
         beh_slot[i] = slots.index(k)
         rows.append(np.asarray(a.behaviour.pack(ctx), dtype=float))
-    behs = FunctionSlots(entries + [entry_of(lc.kernels.idle)] * (NB - len(slots)))
+    # unused slots are never called: they repeat a used entry (no kernel to compile for
+    # them on a cold cache; the idle kernel only when no agent runs a behaviour)
+    filler = entries[0] if entries else entry_of(lc.kernels.idle)
+    behs = FunctionSlots(entries + [filler] * (NB - len(slots)))
     return behs, kind, beh_slot, _padded(rows)
 
 
@@ -316,7 +319,8 @@ def _pack_strategies(agents: list[Agent], dt: float, lc: _Core) -> tuple:
     if len(law_names) > NL:
         raise ValueError(f"a run can use at most {NL} distinct sampling laws")
     laws = [_law_ref(sampling.LAWS[k].kernel) for k in law_names]
-    laws = FunctionSlots(laws + [_law_ref(sampling.continuous_law)] * (NL - len(laws)))
+    filler = laws[0] if laws else _law_ref(sampling.continuous_law)  # (as for behaviours)
+    laws = FunctionSlots(laws + [filler] * (NL - len(laws)))
     SP = np.zeros((N, core.N_SP))
     LP = np.zeros((N, sampling.N_LP))
     law_slot = np.zeros(N, np.int64)

@@ -23,7 +23,15 @@ from numba import carray
 from numba.core.caching import NullCache
 from numba.core.registry import CPUDispatcher as Dispatcher
 
-from cbca.core._jit import DISABLE_JIT, ENTRY_SIG, OPTIONS, FunctionRef, light_load, ptr_at
+from cbca.core._jit import (
+    DISABLE_JIT,
+    ENTRY_SIG,
+    OPTIONS,
+    FunctionRef,
+    compiled_only,
+    light_load,
+    ptr_at,
+)
 
 #: bumped when the template changes (the index key also holds the template's bytecode)
 _VERSION = 2
@@ -97,7 +105,7 @@ def entry_of(kernel) -> FunctionRef:
     cache = OPTIONS["cache"] and not isinstance(getattr(kernel, "_cache", None), NullCache)
     opts = {**OPTIONS, "cache": cache}
     try:
-        entry = numba.njit(ENTRY_SIG, **opts)(fn)
+        entry = compiled_only(fn, ENTRY_SIG, **opts)
     except numba.core.errors.TypingError as exc:
         first = str(exc).strip().splitlines()
         raise TypeError(

@@ -9,12 +9,14 @@ zero give inf/nan (which the core detects and reports) instead of raising inside
 from __future__ import annotations
 
 import os
+import types as pytypes
 import warnings
 
 import numba
 from numba import types
 from numba.core import cgutils
 from numba.core.errors import NumbaExperimentalFeatureWarning
+from numba.core.registry import CPUDispatcher as Dispatcher
 from numba.extending import intrinsic, typeof_impl
 
 # First-class function types are how behaviour kernels and sampling laws reach the core
@@ -105,17 +107,98 @@ def light_load(fn):
 _light_loads()
 
 
-def jit(fn=None, **overrides):
-    """``numba.njit`` with the core's options (lazy compilation)."""
-    opts = {**OPTIONS, **overrides}
-    if fn is None:
-        return lambda f: numba.njit(**opts)(f)
-    return numba.njit(**opts)(fn)
+#: What a compiled function carries besides its body, and why most of the core's carry
+#: nothing: numba gives every function a CPython wrapper (unboxing its arguments from Python
+#: objects) and a C wrapper (for taking its address), and compiles and optimises both even
+#: when only other compiled code calls it. For the core's ~70 functions that is about 2.5 s
+#: of a cold first run (benchmarks/README.md, start-up). Only the functions Python calls keep
+#: the CPython wrapper (``python=True``: the driver's steps); only laws and behaviour
+#: entries, which the core calls by address (FunctionRef), keep the C wrapper.
+_NO_C_WRAPPER = {"no_cfunc_wrapper": True}
+
+
+class CompiledOnly(Dispatcher):
+    """A dispatcher without a CPython wrapper: callable from compiled code only.
+
+    numba would call the missing wrapper's null address (a crash); this says so instead.
+    """
+
+    def __call__(self, *args, **kwargs):
+        py = self.py_func
+        raise TypeError(
+            f"{py.__module__}.{py.__qualname__} is compiled for cbca's compiled code only "
+            "(it has no Python entry): call it from a numba function, through "
+            "cbca.core._jit.python_entry(fn), or run with NUMBA_DISABLE_JIT=1"
+        )
+
+
+def compiled_only(fn, signature=None, **options):
+    """``numba.njit(signature, **options)(fn)`` as a :class:`CompiledOnly` (the plain
+    function when the JIT is disabled): what numba.njit does, with this dispatcher class."""
+    if numba.config.DISABLE_JIT:
+        return fn
+    opts = dict(options)
+    cache = opts.pop("cache", False)
+    opts.update(nopython=True, no_cpython_wrapper=True)
+    opts.setdefault("boundscheck", None)
+    disp = CompiledOnly(py_func=fn, locals={}, targetoptions=opts)
+    if cache:
+        disp.enable_caching()
+    if signature is not None:
+        from numba.core import typeinfer
+
+        with typeinfer.register_dispatcher(disp):
+            disp.compile(signature)
+        disp.disable_compile()
+    return disp
+
+
+def python_entry(fn):
+    """A Python entry for a compiled-only function of the core (for tests and notebooks): a
+    compiled shim that calls it, compiled on its first call and not cached. The function
+    itself when the JIT is disabled."""
+    if numba.config.DISABLE_JIT:
+        return fn
+    import inspect
+
+    # the shim spells out the arguments: numba inlines no call with *args
+    args = ", ".join(inspect.signature(fn.py_func).parameters)
+    scope = {"fn": fn}
+    exec(f"def {fn.__name__}({args}):\n    return fn({args})\n", scope)  # noqa: S102
+    return numba.njit(**{**OPTIONS, "cache": False})(scope[fn.__name__])
+
+
+def renamed(fn, name):
+    """A copy of the Python function ``fn`` under another name: numba files a compiled
+    function's cache, and a CompiledOnly its errors, under the function's own name."""
+    twin = pytypes.FunctionType(
+        fn.__code__.replace(co_name=name), fn.__globals__, name, fn.__defaults__, fn.__closure__
+    )
+    twin.__qualname__ = name
+    twin.__module__ = fn.__module__
+    twin.__doc__ = fn.__doc__
+    return twin
+
+
+def jit(fn=None, *, python=False, **overrides):
+    """``numba.njit`` with the core's options (lazy compilation).
+
+    ``python=False`` (the default): only compiled code calls it (see ``_NO_C_WRAPPER``; tests
+    reach such a function through :func:`python_entry`); ``python=True``: Python calls it
+    too (the steps of cbca.core.simulate's driver).
+    """
+    opts = {**OPTIONS, **_NO_C_WRAPPER, **overrides}
+
+    def make(f):
+        return numba.njit(**opts)(f) if python else compiled_only(f, **opts)
+
+    return make if fn is None else make(fn)
 
 
 def jit_sig(signature, **overrides):
-    """``numba.njit`` with an explicit signature: compiled (or loaded) eagerly."""
-    opts = {**OPTIONS, **overrides}
+    """``numba.njit`` with an explicit signature: compiled (or loaded) eagerly, for Python
+    to call (the entries of the core, the built-in behaviour kernels)."""
+    opts = {**OPTIONS, **_NO_C_WRAPPER, **overrides}
     return numba.njit(signature, **opts)
 
 

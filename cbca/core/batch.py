@@ -25,7 +25,7 @@ from cbca.core._jit import (
 )
 from cbca.core.layout import N_AS, N_TABLES, TABLE_COLS, Records, Tables
 from cbca.core.motion import AGENTS_T, CONTROL_LEN
-from cbca.core.simulate import simulate
+from cbca.core.simulate import simulate_nested as simulate
 
 f8_4d = types.float64[:, :, :, ::1]
 i8_2d = types.int64[:, ::1]

@@ -123,7 +123,7 @@ def with_planes(B, mo):
     )
 
 
-@jit
+@jit(python=True)
 def new_motion(X0, V0, TRJ, dt, n_bp):
     N = X0.shape[0]
     n = X0.shape[1]
@@ -167,7 +167,7 @@ def new_motion(X0, V0, TRJ, dt, n_bp):
     return mo
 
 
-@jit
+@jit(python=True)
 def run_thresholds(ag):
     """The run-time checks' thresholds: speed limit (squared) and mu - mu_g of (4.5), each
     with the same relative 1e-9 and absolute 1e-12 of slack."""
@@ -181,7 +181,7 @@ def run_thresholds(ag):
     return speed_thr2, lim45
 
 
-@jit
+@jit(python=True)
 def new_stats(N):
     stats = np.zeros((N, N_AS))
     for i in range(N):
@@ -207,7 +207,8 @@ TABLES_T = types.NamedUniTuple(f8_2d, N_TABLES, Tables)
 #: The arguments both entry points (cbca.core.simulate.simulate and
 #: cbca.core.scan.simulate_scan) begin with: the kernel and law slots, the agents, the
 #: initial state, the pairs' radii, the time grid, the records, the event tables and the
-#: control array; simulate_scan's own follow them.
+#: control array; simulate_scan's own follow them in its compiled signature (simulate runs
+#: as Python and takes the same objects).
 ENTRY_ARGS = (
     types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS),
     types.UniTuple(LAW_T, N_LAW_SLOTS),

@@ -42,7 +42,7 @@ def _count_strategy(kind):
     return m
 
 
-@jit
+@jit(python=True)
 def new_schedules(kind, laws, law_slot, LP, SP):
     """Empty schedules; each observer's first far tick at its first-sample time."""
     N = kind.shape[0]

@@ -61,7 +61,7 @@ def cell_hash(ix, iy, iz, Hs):
     return ((ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)) & (Hs - 1)
 
 
-@jit
+@jit(python=True)
 def new_pairs(X, pair_r, pair_rbar, cut):
     """Every pair's row at the start (its distance now, its region) and the grid."""
     N = X.shape[0]

@@ -40,17 +40,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import types
 
-from cbca.core._jit import (
-    address,
-    f8,
-    f8_2d,
-    i8,
-    i8_1d,
-    jit,
-    jit_sig,
-)
+from cbca.core._jit import address, jit, renamed
 from cbca.core.integrate import rk4_alone, rk4_stage, rk4_sum, stage_step, stage_time
 from cbca.core.law import control as law_control
 from cbca.core.law import feedforward_norm, gamma_of, h_gamma, terms
@@ -67,7 +58,6 @@ from cbca.core.motion import (
     CONTROL_LEN,
     CTL_STEPS,
     CTL_STOP,
-    ENTRY_ARGS,
     POLL_EVERY,
     TRIG_EXACT_EVERY,
     first_nonfinite,
@@ -304,62 +294,17 @@ def _pass2(tc, t1, H, laws, ag, mo, sch, tables, counts, dt):
     return first_nonfinite(N, n, mo.X, mo.V)
 
 
-@jit(_nrt=False, inline="always")
-def _after_k1(s, tc, dt, n_steps, cut, ag, mo, sch, pr, stats, thr, tables, counts):
-    """What the step's start gives, once every agent's k1 is known: coincidences, the
-    statistics, and the pair minima over the step that ended at tc."""
-    N = mo.X.shape[0]
-    n = mo.X.shape[1]
-    K1X = mo.KX[0]
-    log_coincidences(tc, N, n, mo.X, ag.kind, mo.aux, sch, tables, counts, mo.row)
-    update_stats(tc, N, n, K1X, mo.KV[0], ag.kind, mo.aux, stats, ag.speed_limit, thr[0], thr[1])
-    if s > 0:
-        pair_minima(
-            s,
-            tc,
-            dt,
-            n_steps,
-            cut,
-            mo.X,
-            mo.prevX,
-            K1X,
-            mo.prevQ,
-            stats,
-            pr,
-            tables,
-            counts,
-            mo.row,
-        )
-
-
-@jit
-def _scan_cut(kind, sch):
+@jit(python=True)
+def _scan_cut(kind, scan_radius):
     """Side of the pair grid's cells: the largest scan radius, + 1 m."""
     cut = 0.0
     for i in range(kind.shape[0]):
         if kind[i] == KIND_STRATEGY:
-            cut = max(cut, sch.scan_radius[i])
+            cut = max(cut, scan_radius[i])
     return cut + 1.0 if cut > 0.0 else 1e300
 
 
-_RESULT_T = types.Tuple(
-    (
-        i8,  # status
-        f8,  # status time
-        i8,  # status agent
-        i8,  # records written
-        i8_1d,  # rows wanted in the tables obs, far ticks, gamma, regions, coincidences
-        f8_2d,  # pair minimum (P, 2): distance, time
-        f8_2d,  # agent statistics (N, N_AS)
-        f8_2d,  # final positions
-        f8_2d,  # final velocities
-    )
-)
-
-_SIGNATURE = _RESULT_T(*ENTRY_ARGS)
-
-
-@jit(_nrt=False)
+@jit(_nrt=False, python=True)
 def _run(
     behs,
     laws,
@@ -476,7 +421,14 @@ def _run(
             if status != STATUS_OK or st > 0:
                 continue
             # ---- after k1: checks, closest approach, record ----
-            _after_k1(s, tc, dt, n_steps, cut, ag, mo, sch, pr, stats, thr, tables, counts)
+            # (here, not in an inlined helper: docs/architecture.md, "Compiling the core")
+            log_coincidences(tc, N, n, X, kind, mo.aux, sch, tables, counts, mo.row)
+            update_stats(
+                tc, N, n, KX[0], KV[0], kind, mo.aux, stats, ag.speed_limit, thr[0], thr[1]
+            )
+            if s > 0:
+                pair_minima(s, tc, dt, n_steps, cut, X, mo.prevX, KX[0], mo.prevQ, stats, pr,
+                            tables, counts, mo.row)  # fmt: skip
             if s == next_rec or s == n_steps:
                 next_rec += record_every
                 record_state(n_rec, tc, N, n, X, KX[0], KV[0], mo.aux, mo.gam, ag.TRJ, mo.DC, rec)
@@ -505,21 +457,28 @@ def _run(
     return status, status_t, status_agent, n_rec
 
 
-@jit_sig(_SIGNATURE)
 def simulate(
     behs, laws, ag, X0, V0, pair_r, pair_rbar, dt, n_steps, record_every, rec, tables, control
 ):
-    """Run one scenario; see the module docstring. Returns ``_RESULT_T``.
+    """Run one scenario; see the module docstring. Returns (status, its time, its agent,
+    records written, rows wanted per event table (N_TABLES,), pair minima (P, 2: distance,
+    time), agent statistics (N, N_AS), final positions, final velocities).
 
     The event tables are filled up to their capacity; the returned counts say how many rows
     each needed (a count above the capacity means: run again with that capacity).
+
+    Called from Python, this runs as Python and each step below loads (or compiles) its own
+    compiled code; the step loop's is the only big one. A compiled twin of the whole
+    function (``simulate_nested``) would compile, and link, the step loop a second time:
+    about 2.5 s of a cold first run (benchmarks/README.md, start-up). It exists for
+    cbca.core.batch's parallel loop, which compiles it on first use.
     """
     N = X0.shape[0]
     mo = new_motion(X0, V0, ag.TRJ, dt, ag.BP.shape[1])
     sch = new_schedules(ag.kind, laws, ag.law_slot, ag.LP, ag.SP)
     thr = run_thresholds(ag)
     stats = new_stats(N)
-    cut = _scan_cut(ag.kind, sch)
+    cut = _scan_cut(ag.kind, sch.scan_radius)
     pr = new_pairs(mo.X, pair_r, pair_rbar, cut)
     counts = np.zeros(N_TABLES, dtype=np.int64)
     status, status_t, status_agent, n_rec = _run(
@@ -551,3 +510,8 @@ def simulate(
         mo.X.copy(),
         mo.V.copy(),
     )
+
+
+#: simulate as one compiled function, for compiled callers (cbca.core.batch's parallel
+#: loop, which compiles it on first use)
+simulate_nested = jit(renamed(simulate, "simulate_nested"))
