@@ -15,15 +15,8 @@ import numpy as np
 from numba import types
 
 from cbca.core._jit import (
-    ENTRY_T,
-    LAW_T,
-    N_BEHAVIOUR_SLOTS,
-    N_LAW_SLOTS,
-    f8,
     f8_1d,
     f8_2d,
-    f8_3d,
-    i8,
     i8_1d,
     jit,
 )
@@ -31,12 +24,9 @@ from cbca.core.layout import (
     AS_T_45_EXCEED,
     AS_T_SPEED_EXCEED,
     N_AS,
-    N_TABLES,
     SP_MU,
     SP_MU_G,
     Agents,
-    Records,
-    Tables,
 )
 from cbca.core.trajectory import KIND_HARMONIC, harmonic_rotation
 
@@ -200,27 +190,5 @@ def first_nonfinite(N, n, X, V):
     return -1
 
 
+#: the numba type of the agents' arrays (Agents), for compiled signatures (cbca.core.batch)
 AGENTS_T = types.NamedTuple((i8_1d, i8_1d, f8_2d, f8_2d, f8_2d, i8_1d, f8_2d, f8_1d), Agents)
-RECORDS_T = types.NamedTuple((f8_1d, f8_3d, f8_3d, f8_3d, f8_3d), Records)
-TABLES_T = types.NamedUniTuple(f8_2d, N_TABLES, Tables)
-
-#: The arguments both entry points (cbca.core.simulate.simulate and
-#: cbca.core.scan.simulate_scan) begin with: the kernel and law slots, the agents, the
-#: initial state, the pairs' radii, the time grid, the records, the event tables and the
-#: control array; simulate_scan's own follow them in its compiled signature (simulate runs
-#: as Python and takes the same objects).
-ENTRY_ARGS = (
-    types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS),
-    types.UniTuple(LAW_T, N_LAW_SLOTS),
-    AGENTS_T,
-    f8_2d,  # X0
-    f8_2d,  # V0
-    f8_1d,  # pair r
-    f8_1d,  # pair r_bar
-    f8,  # dt
-    i8,  # n_steps
-    i8,  # record_every
-    RECORDS_T,
-    TABLES_T,
-    i8_1d,  # control (CONTROL_LEN,)
-)

@@ -231,7 +231,7 @@ def _pair(s, tc, dt, n_steps, n, a_, b_, X, prevX, K1X, prevQ, stats, pr, tables
 # within cut + margin is on them.
 
 
-@jit
+@jit(python=True)
 def new_lists(N, n, cap):
     """Empty neighbour lists: ``start`` (N + 1) and ``nbr`` (cap) in CSR form, the
     positions at the last build ``X_at`` (N, n), and ``state``: [entries, reach, builds,

@@ -36,17 +36,10 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
-from numba import types
 
 from cbca.core._jit import (
     address,
-    f8,
-    f8_1d,
-    f8_2d,
-    i8,
-    i8_1d,
     jit,
-    jit_sig,
 )
 from cbca.core.integrate import rk4_stage, rk4_sum, stage_step, stage_time
 from cbca.core.law import (
@@ -77,7 +70,6 @@ from cbca.core.motion import (
     CONTROL_LEN,
     CTL_STEPS,
     CTL_STOP,
-    ENTRY_ARGS,
     POLL_EVERY,
     TRIG_EXACT_EVERY,
     first_nonfinite,
@@ -138,7 +130,7 @@ class Sweeps(NamedTuple):
     cert_o: np.ndarray  # (N, CERT_CAP) int64: ... and another neighbour acting then
 
 
-@jit
+@jit(python=True)
 def new_sweeps(N, n, K, SP, kind, dt):
     """Empty sweeps; each observer's first at the first step at or after its first-sample
     time."""
@@ -165,7 +157,7 @@ def new_sweeps(N, n, K, SP, kind, dt):
     return sw
 
 
-@jit
+@jit(python=True)
 def _sweep_cut(kind, SP):
     """Reach of the sweeps (the neighbour lists hold at least it): the largest R, + 1 m."""
     cut = 0.0
@@ -175,7 +167,7 @@ def _sweep_cut(kind, SP):
     return cut + 1.0 if cut > 0.0 else 1e300
 
 
-@jit
+@jit(python=True)
 def _pair_cut(kind, SP):
     """Reach of the pair minima in a crowd: the largest h (where (4.7) saturates), + 1 m. A
     pair's minimum is exact while it comes closer than this, +inf if it never does
@@ -187,7 +179,7 @@ def _pair_cut(kind, SP):
     return cut + 1.0 if cut > 0.0 else 1e300
 
 
-@jit(_nrt=False)
+@jit(_nrt=False, python=True)
 def _fastest(speed_limit):
     """The largest finite speed limit of the run (10 m/s if none is finite)."""
     v = 0.0
@@ -601,7 +593,7 @@ def _sweeps(s, tc, dt, X, n, laws, ag, sw, pr, nl, grid, cut, skin, margin, stra
     return k_most
 
 
-@jit(_nrt=False)
+@jit(_nrt=False, python=True)
 def _run_scan(
     behs,
     laws,
@@ -731,32 +723,6 @@ def _run_scan(
     return status, status_t, status_agent, n_rec
 
 
-_SCAN_RESULT_T = types.Tuple(
-    (
-        i8,  # status
-        f8,  # status time
-        i8,  # status agent (STATUS_CAPACITY: the capacity needed)
-        i8,  # records written
-        i8_1d,  # rows wanted in the tables
-        f8_2d,  # pair minimum (P, 2): distance, time
-        f8_2d,  # agent statistics (N, N_AS)
-        f8_2d,  # final positions
-        f8_2d,  # final velocities
-        f8_2d,  # sweep statistics (N, N_SS)
-    )
-)
-
-_SCAN_SIGNATURE = _SCAN_RESULT_T(
-    *ENTRY_ARGS,
-    i8,  # K: capacity of held samples per observer
-    f8_1d,  # out: certificate, first failing instant per pair (-1: never)
-    i8_1d,  # out: ... its observer
-    i8_1d,  # out: ... another neighbour acting on it then
-    i8,  # threads (1: serial)
-)
-
-
-@jit_sig(_SCAN_SIGNATURE)
 def simulate_scan(
     behs,
     laws,
@@ -781,7 +747,11 @@ def simulate_scan(
 
     The event tables are filled up to their capacity, as in cbca.core.simulate; a status
     STATUS_CAPACITY means an observer held more than K samples (the status agent is how
-    many): run again with that capacity.
+    many): run again with that capacity. Returns what cbca.core.simulate.simulate does, then
+    the sweep statistics (N, N_SS).
+
+    Like cbca.core.simulate.simulate this runs as Python around the compiled set-up steps
+    and step loop (docs/architecture.md, "Compiling the core"); nothing compiled calls it.
     """
     N = X0.shape[0]
     n = X0.shape[1]
