@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 
 from cbca.api import Circle, SetPoint, Strategy
 from cbca.behaviours.builtin import BUILTINS, Pursuing, Vehicle
+from cbca.behaviours.keys import join
 from cbca.behaviours.registry import isolated_registry
 from cbca.design import optimum
 from cbca.scenario import (
@@ -892,7 +893,7 @@ _WEIRD = [
 def _paths(node, prefix=""):
     if isinstance(node, dict):
         for k, v in node.items():
-            p = f"{prefix}.{k}" if prefix else k
+            p = join(prefix, k)  # (quoted when not a bare key: the fuzzer adds odd keys)
             yield p
             yield from _paths(v, p)
     elif isinstance(node, list):
