@@ -1,9 +1,10 @@
 """Every jit option of the core in one place (the numba-stats habit).
 
-No kernel hard-codes flags: they all take ``jit`` or ``jit_sig`` from here. ``cache=True``
-writes compiled code next to the sources (or under ``NUMBA_CACHE_DIR``); ``fastmath`` stays
-off so that runs are bit-for-bit reproducible; ``error_model="numpy"`` lets a division by
-zero give inf/nan (which the core detects and reports) instead of raising inside a kernel.
+No kernel hard-codes flags: they all take ``jit``, ``jit_sig`` or ``compiled_only`` from
+here. ``cache=True`` writes compiled code next to the sources (or under
+``NUMBA_CACHE_DIR``); ``fastmath`` stays off so that runs are bit-for-bit reproducible;
+``error_model="numpy"`` lets a division by zero give inf/nan (which the core detects and
+reports) instead of raising inside a kernel.
 """
 
 from __future__ import annotations
@@ -197,7 +198,7 @@ def jit(fn=None, *, python=False, **overrides):
 
 def jit_sig(signature, **overrides):
     """``numba.njit`` with an explicit signature: compiled (or loaded) eagerly, for Python
-    to call (the entries of the core, the built-in behaviour kernels)."""
+    to call (cbca.core.batch's entry, the built-in behaviour kernels)."""
     opts = {**OPTIONS, **_NO_C_WRAPPER, **overrides}
     return numba.njit(signature, **opts)
 
