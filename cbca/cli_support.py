@@ -1,5 +1,5 @@
 """What the command line needs besides typer: option values converted without pydantic,
-folder arguments, whether the numba cache is cold, whether ``--spawn`` can open a viewer.
+folder arguments, whether ``--spawn`` can open a viewer.
 
 Nothing here imports typer (:mod:`cbca.cli` does) or numba: the checks are cheap enough to run
 before every command.
@@ -7,7 +7,6 @@ before every command.
 
 from __future__ import annotations
 
-import glob
 import os
 import sys
 import types
@@ -95,28 +94,3 @@ def spawn_problem() -> str | None:
             "`rerun FILE.rrd` where there is a display, or stream with --connect URL"
         )
     return None
-
-
-def core_cache_cold() -> bool:
-    """Whether the numba core has no cached compilation yet, so that the first run compiles
-    it (~20 s). A guess from file names and times, without importing numba: the index of the
-    core's step loop (``_run``) older than its source (or absent) in numba's cache folders."""
-    import cbca
-
-    src = Path(cbca.__file__).parent / "core" / "simulate.py"
-    try:
-        src_mtime = src.stat().st_mtime
-    except OSError:
-        return False
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        dirs = [os.path.join(os.environ["NUMBA_CACHE_DIR"], "*")]
-    else:
-        dirs = [str(src.parent / "__pycache__"), os.path.expanduser("~/.cache/numba/*")]
-    for d in dirs:
-        for idx in glob.glob(os.path.join(d, "simulate._run-*.nbi")):
-            try:
-                if os.stat(idx).st_mtime >= src_mtime:
-                    return False
-            except OSError:
-                continue
-    return True

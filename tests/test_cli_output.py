@@ -24,7 +24,7 @@ from typer.testing import CliRunner
 import cbca
 import cbca.cli
 import cbca.run
-from cbca import cli_support, output
+from cbca import output
 from cbca.cli import app
 from cbca.scenario import template
 
@@ -270,14 +270,14 @@ def test_a_run_off_a_terminal_has_no_escape_codes(tmp_path):
 
 
 def test_a_cold_cache_shows_the_compiling_step(tmp_path, monkeypatch):
-    monkeypatch.setattr(cli_support, "core_cache_cold", lambda: True)
+    monkeypatch.setattr(cbca.run, "cache_cold", lambda: True)
     warmed = []
     monkeypatch.setattr(cbca.run, "warm_up", lambda: warmed.append(1))
     monkeypatch.setattr(output, "_isatty", lambda stream: True)  # stderr as a terminal
     res = cli("run", write(tmp_path / "s.toml", small("s")), "--no-record")
     assert res.exit_code == 0
     assert warmed == [1]
-    assert "compiling the numba core (first run only, ~20 s)" in res.stderr
+    assert "compiling the numba core (first run only, ~15 s)" in res.stderr
 
 
 def test_cold_cache_detection(tmp_path, monkeypatch):
@@ -285,9 +285,9 @@ def test_cold_cache_detection(tmp_path, monkeypatch):
     from cbca.api.examples import example_461
 
     simulate(example_461("corrected"), 0.01, 0.001)  # whatever the cache folder, now filled
-    assert cli_support.core_cache_cold() is False
+    assert cbca.run.cache_cold() is False
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    assert cli_support.core_cache_cold() is True
+    assert cbca.run.cache_cold() is True
 
 
 def test_progress_renders_the_runners_events(monkeypatch):

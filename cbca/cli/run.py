@@ -110,7 +110,7 @@ def run(
 
             if jobs > 1:
                 resume_gc()
-            if paths and cli_support.core_cache_cold():
+            if paths and runner.cache_cold():
                 resume_gc()  # compiling makes much cyclic garbage
                 show.compiling()
                 runner.warm_up()

@@ -11,7 +11,8 @@ Modules: :mod:`~cbca.run.outcome` (options, outcomes, events, exit codes),
 :mod:`~cbca.run.checks` (checks and report entries), :mod:`~cbca.run.budget` (size of a run
 before it starts), :mod:`~cbca.run.files` (atomic outputs, leftovers, report, JUnit),
 :mod:`~cbca.run.isolate` (plugin code in child processes), :mod:`~cbca.run.faults` (outcomes
-of behaviour faults), :mod:`~cbca.run.batch` (batches, parallel jobs, interrupts).
+of behaviour faults), :mod:`~cbca.run.batch` (batches, parallel jobs, interrupts),
+:mod:`~cbca.run.warm` (the numba core compiled or loaded before the first run).
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ from cbca.run.outcome import (
     RunResult,
     exit_code,
 )
+from cbca.run.warm import cache_cold, warm_up
 
 __all__ = [
     "EXIT_BUG",
@@ -69,6 +71,7 @@ __all__ = [
     "PluginUse",
     "RunOptions",
     "RunResult",
+    "cache_cold",
     "clean_leftovers",
     "evaluate",
     "exit_code",
@@ -80,6 +83,7 @@ __all__ = [
     "run_file",
     "run_files",
     "write_atomic",
+    "warm_up",
     "write_reports",
 ]
 
@@ -303,20 +307,6 @@ def run_file(
         )
     out.seconds = time.perf_counter() - t0
     return out
-
-
-_WARM = []
-
-
-def warm_up() -> None:
-    """Compile or load the numba core once, before any worker process starts."""
-    if _WARM:
-        return
-    from cbca.api import simulate
-    from cbca.api.examples import example_461
-
-    simulate(example_461("corrected"), 0.01, 0.001)
-    _WARM.append(True)
 
 
 pool_context = isolate.context

@@ -1,0 +1,121 @@
+"""Compiling the per-pair step loop ahead of a first run, shared between two processes.
+
+A cold first run is numba compiling, on one core: the step loop ``simulate._run`` and what
+it calls take ~17 s of ~21 s, the set-up steps, the sampling laws and the behaviour entries
+the rest (docs/architecture.md, "Compiling the core"). Each compiled function is cached on
+disk on its own, and numba looks in that cache every time it needs a function for a
+signature, also while it types a caller: what another process has compiled and cached is
+loaded, not compiled again. cbca's warm-up (cbca.run.warm) uses this on a machine with two
+cores or more:
+
+- this process compiles ``_run`` for its declared signature (:func:`compile_step_loop`),
+  at once, without running the set-up steps that make its arguments;
+- a helper process compiles :data:`PLAN` (:func:`compile_plan`): first the two callees of
+  ``_run`` it reaches late (the first process then loads them when its typing reaches
+  them), then the set-up steps, and every sampling law (:func:`compile_laws`); cbca.run.warm
+  adds the behaviour entry of the 4.6.1 example.
+
+Nothing here changes what is compiled, only where: a declared type that does not match the
+call only means that the function compiles twice. ``tests/test_precompile.py`` checks every
+declared signature against the one a run uses.
+"""
+
+from __future__ import annotations
+
+from numba import types
+
+from cbca.core import motion, observe, pairs, simulate, trajectory
+from cbca.core._jit import (
+    ENTRY_T,
+    LAW_T,
+    N_BEHAVIOUR_SLOTS,
+    N_LAW_SLOTS,
+    b1,
+    f8,
+    f8_1d,
+    f8_2d,
+    f8_3d,
+    i8,
+    i8_1d,
+)
+from cbca.core.layout import PairRows, Records, Schedules, Tables
+from cbca.core.motion import AGENTS_T, Motion
+
+__all__ = ["PLAN", "RUN_ARGS", "compile_laws", "compile_plan", "compile_step_loop"]
+
+BEHS_T = types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS)
+LAWS_T = types.UniTuple(LAW_T, N_LAW_SLOTS)
+i8_2d = types.int64[:, ::1]
+
+#: Motion (cbca.core.motion): the block, its planes, the desired-state cache, scratch
+MOTION_T = types.NamedTuple(
+    (f8_3d, f8_2d, f8_2d, f8_3d, f8_2d, f8_2d, f8_2d, f8_3d, f8_3d, f8_2d, f8_2d)
+    + (f8_2d, f8_2d, f8_2d, f8_2d, f8_1d, f8_2d, f8_1d, f8_1d, f8_2d, f8_2d, f8_1d),
+    Motion,
+)
+SCHEDULES_T = types.NamedTuple(
+    (i8_1d, i8_2d, f8_2d, f8_3d, i8_2d, f8_1d, f8_1d, f8_1d, f8_1d, i8_1d), Schedules
+)
+PAIRS_T = types.NamedTuple((f8_2d, i8_1d, f8_1d, i8_2d) + (i8_1d,) * 5 + (f8_1d,) * 4, PairRows)
+RECORDS_T = types.NamedTuple((f8_1d, f8_3d, f8_3d, f8_3d, f8_3d), Records)
+TABLES_T = types.NamedUniTuple(f8_2d, len(Tables._fields), Tables)
+
+#: ``simulate._run(behs, laws, ag, mo, sch, pr, stats, thr, counts, cut, dt, n_steps,
+#: record_every, rec, tables, control)``, as ``simulate.simulate`` calls it
+RUN_ARGS = (
+    BEHS_T,
+    LAWS_T,
+    AGENTS_T,
+    MOTION_T,
+    SCHEDULES_T,
+    PAIRS_T,
+    f8_2d,
+    types.UniTuple(f8_1d, 2),
+    i8_1d,
+    f8,
+    f8,
+    i8,
+    i8,
+    RECORDS_T,
+    TABLES_T,
+    i8_1d,
+)
+
+#: What the helper process compiles, in this order: ``(function, argument types)``. First
+#: the two callees of ``_run`` that its typing reaches after ~3 s and ~8 s (so that they
+#: are cached by then), then the set-up steps of ``simulate.simulate``, which run after it.
+PLAN = (
+    # desired_pairs(N, ts, t1, TRJ, DC, ROT, TRIG, exact)
+    (trajectory.desired_pairs, (i8, f8, f8, f8_2d, f8_2d, f8_2d, f8_2d, b1)),
+    # _pass2(tc, t1, H, laws, ag, mo, sch, tables, counts, dt)
+    (simulate._pass2, (f8, f8, f8, LAWS_T, AGENTS_T, MOTION_T, SCHEDULES_T, TABLES_T, i8_1d, f8)),
+    (motion.new_motion, (f8_2d, f8_2d, f8_2d, f8, i8)),
+    (observe.new_schedules, (i8_1d, LAWS_T, i8_1d, f8_2d, f8_2d)),
+    (motion.run_thresholds, (AGENTS_T,)),
+    (motion.new_stats, (i8,)),
+    (simulate._scan_cut, (i8_1d, f8_1d)),
+    (pairs.new_pairs, (f8_2d, f8_1d, f8_1d, f8)),
+)
+
+
+def compile_step_loop() -> None:
+    """Compile (or load) ``simulate._run`` for :data:`RUN_ARGS`."""
+    simulate._run.compile(RUN_ARGS)
+
+
+def compile_plan(done=None) -> None:
+    """Compile (or load) every function of :data:`PLAN` for its argument types, in order;
+    ``done(k)``, if given, is called after the k-th."""
+    for k, (fn, args) in enumerate(PLAN):
+        fn.compile(args)
+        if done is not None:
+            done(k)
+
+
+def compile_laws() -> None:
+    """Compile (or load) the kernel of every sampling law of cbca.core.sampling.LAWS."""
+    from cbca.core._jit import law_kernel
+    from cbca.core.sampling import LAWS
+
+    for law in LAWS.values():
+        law_kernel(law.kernel)

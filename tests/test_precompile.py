@@ -1,0 +1,142 @@
+"""The cold compile shared with a helper process (cbca.core.precompile, cbca.run.warm): the
+declared signatures are the ones a run uses, a shared compile gives the same numbers, and a
+helper that fails or outlives an interrupt changes nothing."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from cbca.run import warm
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _fresh(code: str, tmp_path, **env) -> dict:
+    """``code`` in a fresh process with an empty numba cache; its last line, as JSON."""
+    proc = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), **env},
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+_ONE_PROCESS = """
+import json
+from cbca.api import simulate
+from cbca.api.examples import example_461
+from cbca.core import precompile, simulate as core
+res = simulate(example_461("corrected"), 20.0, 0.001)
+print(json.dumps({
+    "run": core._run.signatures == [precompile.RUN_ARGS],
+    "plan": {fn.__name__: fn.signatures == [args] for fn, args in precompile.PLAN},
+    "d": repr(res.closest_pair.min_distance),
+}))
+"""
+
+_SHARED = """
+import json
+from numba.core import event
+from cbca.run import warm
+started = []
+start = warm._start_helper
+warm._start_helper = lambda: started.append(start()) or started[-1]
+assert warm.helper_wanted()
+warm.warm_up()
+compiled = []
+class Count(event.Listener):
+    def on_start(self, ev): compiled.append(1)
+    def on_end(self, ev): pass
+event.register("numba:compile", Count())
+from cbca.api import simulate
+from cbca.api.examples import example_461
+res = simulate(example_461("corrected"), 20.0, 0.001)
+print(json.dumps({
+    "helper": started[0].returncode,
+    "compiled_after": len(compiled),
+    "cold_after": warm.cache_cold(),
+    "d": repr(res.closest_pair.min_distance),
+}))
+"""
+
+
+def test_declared_signatures_and_a_shared_compile(tmp_path):
+    """Compiled in one process (no helper), every declared signature is the one the run
+    used: a wrong one would only make the shared compile slower, so this is its check. Then,
+    on another empty cache, the warm-up shares the compile with its helper: the helper
+    succeeds, a run afterwards compiles nothing, and its numbers are the same to the bit."""
+    one = _fresh(_ONE_PROCESS, tmp_path / "one", CBCA_COMPILE_HELPER="0")
+    assert one["run"], "RUN_ARGS is not the signature simulate calls _run with"
+    assert all(one["plan"].values()), one["plan"]
+    if warm._cores() < 2:
+        pytest.skip("one core: the warm-up starts no helper")
+    shared = _fresh(_SHARED, tmp_path / "shared")
+    assert shared["helper"] == 0
+    assert shared["compiled_after"] == 0
+    assert shared["cold_after"] is False
+    assert shared["d"] == one["d"]
+
+
+@pytest.fixture
+def rewarm(monkeypatch):
+    """warm_up as on a cold cache (the cache itself is warm: everything loads), with a
+    helper that runs the code given to ``helper_runs``; the helpers started, in a list."""
+    monkeypatch.setattr(warm, "_WARM", [])
+    monkeypatch.setattr(warm, "helper_wanted", lambda: True)
+    started = []
+    real = warm._start_helper
+
+    def helper_runs(code):
+        monkeypatch.setattr(
+            warm, "_start_helper", lambda: started.append(real(code)) or started[-1]
+        )
+
+    return started, helper_runs
+
+
+def test_a_helper_that_fails_changes_nothing(rewarm):
+    started, helper_runs = rewarm
+    helper_runs("raise SystemExit(3)")
+    warm.warm_up()
+    assert started[0].returncode == 3
+    assert warm._WARM == [True]
+
+
+def test_an_interrupted_warm_up_leaves_no_helper_behind(rewarm, monkeypatch):
+    started, helper_runs = rewarm
+    helper_runs("import time; time.sleep(60)")
+    from cbca.core import precompile
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(precompile, "compile_step_loop", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        warm.warm_up()
+    assert started[0].returncode is not None  # killed and reaped
+    assert warm._WARM == []
+
+
+def test_no_helper_when_turned_off_or_warm(monkeypatch):
+    monkeypatch.setattr(warm, "cache_cold", lambda: True)
+    monkeypatch.setattr(warm, "_cores", lambda: 2)
+    assert warm.helper_wanted()
+    monkeypatch.setenv(warm.HELPER_ENV, "0")
+    assert not warm.helper_wanted()
+    monkeypatch.delenv(warm.HELPER_ENV)
+    monkeypatch.setattr(warm, "_cores", lambda: 1)
+    assert not warm.helper_wanted()
+    monkeypatch.setattr(warm, "_cores", lambda: 2)
+    monkeypatch.setattr(warm, "cache_cold", lambda: False)
+    assert not warm.helper_wanted()
