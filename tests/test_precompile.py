@@ -38,11 +38,32 @@ from cbca.api import simulate
 from cbca.api.examples import example_461
 from cbca.core import precompile, simulate as core
 res = simulate(example_461("corrected"), 20.0, 0.001)
-print(json.dumps({
+out = {
     "run": core._run.signatures == [precompile.RUN_ARGS],
     "plan": {fn.__name__: fn.signatures == [args] for fn, args in precompile.PLAN},
     "d": repr(res.closest_pair.min_distance),
-}))
+}
+from numba.core import types
+from numba.core.dispatcher import Dispatcher
+from cbca.scenario import load
+import sys
+scn = load("scenarios/mixed-crowd.toml")  # the scan loop too
+simulate(scn.agents, 5.0, scn.dt)
+
+def literal_twin(sigs):  # two signatures the same but for a literal and its type
+    return any(
+        a != b and len(a) == len(b)
+        and all(x == y or types.unliteral(x) == y for x, y in zip(a, b))
+        for a in sigs for b in sigs
+    )
+
+out["twice"] = sorted(
+    f"{name}.{fn.__name__}"
+    for name, mod in list(sys.modules.items()) if name.startswith("cbca.core.")
+    for fn in vars(mod).values()
+    if isinstance(fn, Dispatcher) and literal_twin(fn.signatures)
+)
+print(json.dumps(out))
 """
 
 _SHARED = """
@@ -73,12 +94,17 @@ print(json.dumps({
 
 def test_declared_signatures_and_a_shared_compile(tmp_path):
     """Compiled in one process (no helper), every declared signature is the one the run
-    used: a wrong one would only make the shared compile slower, so this is its check. Then,
+    used: a wrong one would only make the shared compile slower, so this is its check; and
+    neither step loop compiled a function for a literal and again for its type. Then,
     on another empty cache, the warm-up shares the compile with its helper: the helper
     succeeds, a run afterwards compiles nothing, and its numbers are the same to the bit."""
     one = _fresh(_ONE_PROCESS, tmp_path / "one", CBCA_COMPILE_HELPER="0")
     assert one["run"], "RUN_ARGS is not the signature simulate calls _run with"
     assert all(one["plan"].values()), one["plan"]
+    # no function of the core compiled for a literal and again for its type (a helper
+    # first called with the literal 0: docs/architecture.md, "Compiling the core"); f78713d
+    # had seven, ~12 s of the scan loop's cold compile
+    assert one["twice"] == []
     if warm._cores() < 2:
         pytest.skip("one core: the warm-up starts no helper")
     shared = _fresh(_SHARED, tmp_path / "shared")

@@ -642,10 +642,12 @@ def _run_scan(
     status = STATUS_OK
     status_t = 0.0
     status_agent = -1
-    n_rec = 0
+    # not the literal 0 (docs/architecture.md, "Compiling the core"): every helper called
+    # with s or n_rec would compile for the literal as well (~12 s of a cold first run)
+    n_rec = np.int64(0)
     next_rec = 0
     next_poll = 0
-    s = 0
+    s = np.int64(0)
     while True:
         tc = s * dt
         t1 = (s + 1) * dt
@@ -669,7 +671,7 @@ def _run_scan(
         if threads > 1:
             _strategy_steps_parallel(threads, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar)
         else:
-            _strategy_steps(0, n_str, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar)
+            _strategy_steps(np.int64(0), n_str, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar)
         _certify_record(tc, dt, X, n, ag, sw, strat, cert_t, cert_obs, cert_oth, pair_rbar)
         for m in range(n_str):  # the switches of (4.24), logged in agent order
             i = strat[m]
