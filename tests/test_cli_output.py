@@ -270,13 +270,13 @@ def test_a_run_off_a_terminal_has_no_escape_codes(tmp_path):
 
 
 def test_a_cold_cache_shows_the_compiling_step(tmp_path, monkeypatch):
-    monkeypatch.setattr(cbca.run, "cache_cold", lambda: True)
+    monkeypatch.setattr(cbca.run, "cache_cold", lambda loops: True)
     warmed = []
-    monkeypatch.setattr(cbca.run, "warm_up", lambda: warmed.append(1))
+    monkeypatch.setattr(cbca.run, "warm_up", lambda loops: warmed.append(loops))
     monkeypatch.setattr(output, "_isatty", lambda stream: True)  # stderr as a terminal
     res = cli("run", write(tmp_path / "s.toml", small("s")), "--no-record")
     assert res.exit_code == 0
-    assert warmed == [1]
+    assert warmed == [("pair",)]
     assert "compiling the numba core (first run only, ~15 s)" in res.stderr
 
 

@@ -32,23 +32,26 @@ def _fresh(code: str, tmp_path, **env) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-_ONE_PROCESS = """
-import json
+_RUNS = """
 from cbca.api import simulate
-from cbca.api.examples import example_461
-from cbca.core import precompile, simulate as core
+from cbca.api.examples import circle_swap, example_461
 res = simulate(example_461("corrected"), 20.0, 0.001)
-out = {
-    "run": core._run.signatures == [precompile.RUN_ARGS],
-    "plan": {fn.__name__: fn.signatures == [args] for fn, args in precompile.PLAN},
-    "d": repr(res.closest_pair.min_distance),
-}
+crowd = simulate(circle_swap(70, observation="scan", combine="guard"), 0.5, 0.05)  # (a grid)
+out = {"d": repr(res.closest_pair.min_distance), "d_scan": repr(crowd.closest_pair.min_distance)}
+"""
+
+_ONE_PROCESS = (
+    """
+import json, sys
 from numba.core import types
 from numba.core.dispatcher import Dispatcher
-from cbca.scenario import load
-import sys
-scn = load("scenarios/mixed-crowd.toml")  # the scan loop too
-simulate(scn.agents, 5.0, scn.dt)
+from cbca.core import precompile
+"""
+    + _RUNS
+    + """
+for loop, (fn, args, plan) in precompile.LOOPS.items():
+    out[loop] = fn.signatures == [args]
+    out[loop + " plan"] = {f.__name__: f.signatures == [a] for f, a in plan}
 
 def literal_twin(sigs):  # two signatures the same but for a literal and its type
     return any(
@@ -65,31 +68,31 @@ out["twice"] = sorted(
 )
 print(json.dumps(out))
 """
+)
 
-_SHARED = """
+_SHARED = (
+    """
 import json
 from numba.core import event
 from cbca.run import warm
 started = []
 start = warm._start_helper
-warm._start_helper = lambda: started.append(start()) or started[-1]
-assert warm.helper_wanted()
-warm.warm_up()
+warm._start_helper = lambda code: started.append(start(code)) or started[-1]
+assert warm.helper_wanted(("pair", "scan"))
+warm.warm_up(("pair", "scan"))
 compiled = []
 class Count(event.Listener):
     def on_start(self, ev): compiled.append(1)
     def on_end(self, ev): pass
 event.register("numba:compile", Count())
-from cbca.api import simulate
-from cbca.api.examples import example_461
-res = simulate(example_461("corrected"), 20.0, 0.001)
-print(json.dumps({
-    "helper": started[0].returncode,
-    "compiled_after": len(compiled),
-    "cold_after": warm.cache_cold(),
-    "d": repr(res.closest_pair.min_distance),
-}))
 """
+    + _RUNS
+    + """
+out.update(helper=started[0].returncode, compiled_after=len(compiled),
+           cold_after=warm.cache_cold(("pair", "scan")))
+print(json.dumps(out))
+"""
+)
 
 
 def test_declared_signatures_and_a_shared_compile(tmp_path):
@@ -99,8 +102,9 @@ def test_declared_signatures_and_a_shared_compile(tmp_path):
     on another empty cache, the warm-up shares the compile with its helper: the helper
     succeeds, a run afterwards compiles nothing, and its numbers are the same to the bit."""
     one = _fresh(_ONE_PROCESS, tmp_path / "one", CBCA_COMPILE_HELPER="0")
-    assert one["run"], "RUN_ARGS is not the signature simulate calls _run with"
-    assert all(one["plan"].values()), one["plan"]
+    for loop in ("pair", "scan"):
+        assert one[loop], f"the declared arguments of the {loop} loop are not the ones it takes"
+        assert all(one[loop + " plan"].values()), one[loop + " plan"]
     # no function of the core compiled for a literal and again for its type (a helper
     # first called with the literal 0: docs/architecture.md, "Compiling the core"); f78713d
     # had seven, ~12 s of the scan loop's cold compile
@@ -111,7 +115,7 @@ def test_declared_signatures_and_a_shared_compile(tmp_path):
     assert shared["helper"] == 0
     assert shared["compiled_after"] == 0
     assert shared["cold_after"] is False
-    assert shared["d"] == one["d"]
+    assert (shared["d"], shared["d_scan"]) == (one["d"], one["d_scan"])
 
 
 @pytest.fixture
@@ -119,13 +123,13 @@ def rewarm(monkeypatch):
     """warm_up as on a cold cache (the cache itself is warm: everything loads), with a
     helper that runs the code given to ``helper_runs``; the helpers started, in a list."""
     monkeypatch.setattr(warm, "_WARM", [])
-    monkeypatch.setattr(warm, "helper_wanted", lambda: True)
+    monkeypatch.setattr(warm, "helper_wanted", lambda loops: True)
     started = []
     real = warm._start_helper
 
     def helper_runs(code):
         monkeypatch.setattr(
-            warm, "_start_helper", lambda: started.append(real(code)) or started[-1]
+            warm, "_start_helper", lambda _: started.append(real(code)) or started[-1]
         )
 
     return started, helper_runs
@@ -147,7 +151,7 @@ def test_an_interrupted_warm_up_leaves_no_helper_behind(rewarm, monkeypatch):
     def interrupted():
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(precompile, "compile_step_loop", interrupted)
+    monkeypatch.setattr(precompile, "compile_step_loop", lambda loop: interrupted())
     with pytest.raises(KeyboardInterrupt):
         warm.warm_up()
     assert started[0].returncode is not None  # killed and reaped
@@ -155,7 +159,7 @@ def test_an_interrupted_warm_up_leaves_no_helper_behind(rewarm, monkeypatch):
 
 
 def test_no_helper_when_turned_off_or_warm(monkeypatch):
-    monkeypatch.setattr(warm, "cache_cold", lambda: True)
+    monkeypatch.setattr(warm, "cache_cold", lambda loops: True)
     monkeypatch.setattr(warm, "_cores", lambda: 2)
     assert warm.helper_wanted()
     monkeypatch.setenv(warm.HELPER_ENV, "0")
@@ -164,5 +168,39 @@ def test_no_helper_when_turned_off_or_warm(monkeypatch):
     monkeypatch.setattr(warm, "_cores", lambda: 1)
     assert not warm.helper_wanted()
     monkeypatch.setattr(warm, "_cores", lambda: 2)
-    monkeypatch.setattr(warm, "cache_cold", lambda: False)
+    monkeypatch.setattr(warm, "cache_cold", lambda loops: False)
     assert not warm.helper_wanted()
+
+
+def test_the_step_loops_a_batch_runs(tmp_path):
+    """Read from the files as plain TOML: the scan loop only for a file that asks for it,
+    and a file that does not parse counts for nothing (its run reports it)."""
+    pair = tmp_path / "pair.toml"
+    pair.write_text('[[agents]]\nstrategy = { observation = "pair" }\n')
+    scan = tmp_path / "scan.toml"
+    scan.write_text('[[agents]]\nname = "a"\n[[agents]]\nstrategy = { observation = "scan" }\n')
+    bad = tmp_path / "bad.toml"
+    bad.write_text('observation = "scan"\n[[\n')
+    assert warm.loops_of([pair]) == ("pair",)
+    assert warm.loops_of([scan]) == ("scan",)
+    assert warm.loops_of([scan, pair, bad, tmp_path / "missing.toml"]) == ("pair", "scan")
+    assert warm.loops_of([bad]) == ()
+    shipped = sorted(ROOT.glob("scenarios/*.toml"))
+    assert set(warm.loops_of(shipped)) == {"pair", "scan"}
+
+
+def test_a_scan_only_cold_run_warms_the_scan_loop_only(tmp_path, monkeypatch):
+    """What cbca run asks the warm-up for: the loops its files run, when one is cold."""
+    from typer.testing import CliRunner
+
+    import cbca.run
+    from cbca.cli import app
+
+    monkeypatch.setattr(cbca.run, "cache_cold", lambda loops: True)
+    asked = []
+    monkeypatch.setattr(cbca.run, "warm_up", lambda loops: asked.append(loops))
+    res = CliRunner().invoke(
+        app, ["run", str(ROOT / "scenarios" / "mixed-crowd.toml"), "--no-record", "-q"]
+    )
+    assert res.exit_code in (0, 1), res.stderr
+    assert asked == [("scan",)]

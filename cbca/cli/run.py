@@ -110,10 +110,12 @@ def run(
 
             if jobs > 1:
                 resume_gc()
-            if paths and runner.cache_cold():
+            # the step loops the files run, read only when one of them is not compiled yet
+            loops = runner.loops_of(paths) if runner.cache_cold(runner.STEP_LOOPS) else ()
+            if loops and runner.cache_cold(loops):
                 resume_gc()  # compiling makes much cyclic garbage
                 show.compiling()
-                runner.warm_up()
+                runner.warm_up(loops)
             result = runner.run_files(paths, opts, jobs=jobs, on_event=on_event)
     except CbcaError as e:  # refused before any scenario ran (a viewer that cannot start)
         _err_safe(f"cbca run: error: {e}")

@@ -24,8 +24,9 @@ from __future__ import annotations
 
 from numba import types
 
-from cbca.core import motion, observe, pairs, simulate, trajectory
+from cbca.core import motion, observe, pairs, scan, simulate, trajectory
 from cbca.core._jit import (
+    DISABLE_JIT,
     ENTRY_T,
     LAW_T,
     N_BEHAVIOUR_SLOTS,
@@ -38,10 +39,20 @@ from cbca.core._jit import (
     i8,
     i8_1d,
 )
-from cbca.core.layout import PairRows, Records, Schedules, Tables
+from cbca.core.layout import NeighbourLists, PairRows, Records, Schedules, Tables
 from cbca.core.motion import AGENTS_T, Motion
+from cbca.core.scan import Sweeps
 
-__all__ = ["PLAN", "RUN_ARGS", "compile_laws", "compile_plan", "compile_step_loop"]
+__all__ = [
+    "LOOPS",
+    "PLAN",
+    "RUN_ARGS",
+    "SCAN_ARGS",
+    "SCAN_PLAN",
+    "compile_laws",
+    "compile_plan",
+    "compile_step_loop",
+]
 
 BEHS_T = types.UniTuple(ENTRY_T, N_BEHAVIOUR_SLOTS)
 LAWS_T = types.UniTuple(LAW_T, N_LAW_SLOTS)
@@ -84,6 +95,7 @@ RUN_ARGS = (
 #: What the helper process compiles, in this order: ``(function, argument types)``. First
 #: the two callees of ``_run`` that its typing reaches after ~3 s and ~8 s (so that they
 #: are cached by then), then the set-up steps of ``simulate.simulate``, which run after it.
+#: The order matters: a step loop that needs one of these waits until the helper has it.
 PLAN = (
     # desired_pairs(N, ts, t1, TRJ, DC, ROT, TRIG, exact)
     (trajectory.desired_pairs, (i8, f8, f8, f8_2d, f8_2d, f8_2d, f8_2d, b1)),
@@ -98,15 +110,86 @@ PLAN = (
 )
 
 
-def compile_step_loop() -> None:
-    """Compile (or load) ``simulate._run`` for :data:`RUN_ARGS`."""
-    simulate._run.compile(RUN_ARGS)
+SWEEPS_T = types.NamedTuple(
+    (i8_1d, i8_2d, f8_3d, f8_1d, i8_1d, i8_1d, f8_3d, f8_3d, f8_1d, f8_1d, f8_2d)
+    + (i8_1d, i8_1d, i8_2d, i8_2d),
+    Sweeps,
+)
+LISTS_T = types.NamedTuple((i8_1d, i8_1d, f8_2d, f8_1d), NeighbourLists)
+
+#: ``scan._run_scan(behs, laws, ag, mo, sw, pr, stats, thr, counts, cut, pcut, dt, n_steps,
+#: record_every, rec, tables, control_, cert_t, cert_obs, cert_oth, pair_rbar, threads,
+#: strat, nl, skin)``, as ``scan.simulate_scan`` calls it
+SCAN_ARGS = (
+    BEHS_T,
+    LAWS_T,
+    AGENTS_T,
+    MOTION_T,
+    SWEEPS_T,
+    PAIRS_T,
+    f8_2d,
+    types.UniTuple(f8_1d, 2),
+    i8_1d,
+    f8,
+    f8,
+    f8,
+    i8,
+    i8,
+    RECORDS_T,
+    TABLES_T,
+    i8_1d,
+    f8_1d,
+    i8_1d,
+    i8_1d,
+    f8_1d,
+    i8,
+    i8_1d,
+    LISTS_T,
+    f8,
+)
+
+#: The helper's share of the scan loop, as PLAN's: its heaviest callee (~7 s, which
+#: ``_run_scan``'s typing reaches after ~5 s; the lighter one before it, ``_sweeps``,
+#: compiles here meanwhile), then the set-up steps of ``scan.simulate_scan`` but
+#: ``_fastest``, which ``_run_scan`` calls first (the step loop would wait for it).
+SCAN_PLAN = (
+    # _strategy_steps_parallel(n_chunks, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar)
+    (
+        scan._strategy_steps_parallel,
+        (i8, i8_1d, i8, f8, f8, f8, AGENTS_T, MOTION_T, SWEEPS_T)
+        + (types.Tuple((f8_1d, i8_1d, i8_1d)), f8_1d),
+    ),
+    PLAN[2],  # new_motion
+    (scan.new_sweeps, (i8, i8, i8, f8_2d, i8_1d, f8)),
+    PLAN[4],  # run_thresholds
+    PLAN[5],  # new_stats
+    (scan._sweep_cut, (i8_1d, f8_2d)),
+    (scan._pair_cut, (i8_1d, f8_2d)),
+    PLAN[7],  # new_pairs
+    (pairs.new_lists, (i8, i8, i8)),
+)
+
+#: Each step loop by the name cbca.run.warm gives it: (its function, its argument types,
+#: the helper's share of its compile).
+LOOPS = {
+    "pair": (simulate._run, RUN_ARGS, PLAN),
+    "scan": (scan._run_scan, SCAN_ARGS, SCAN_PLAN),
+}
 
 
-def compile_plan(done=None) -> None:
-    """Compile (or load) every function of :data:`PLAN` for its argument types, in order;
-    ``done(k)``, if given, is called after the k-th."""
-    for k, (fn, args) in enumerate(PLAN):
+def compile_step_loop(loop: str = "pair") -> None:
+    """Compile (or load) a step loop of :data:`LOOPS` for its declared argument types
+    (nothing without the JIT)."""
+    if DISABLE_JIT:
+        return
+    fn, args, _ = LOOPS[loop]
+    fn.compile(args)
+
+
+def compile_plan(loop: str = "pair", done=None) -> None:
+    """Compile (or load) every function of a step loop's share of :data:`LOOPS` (PLAN,
+    SCAN_PLAN) for its argument types, in order; ``done(k)``, if given, after the k-th."""
+    for k, (fn, args) in enumerate(LOOPS[loop][2]):
         fn.compile(args)
         if done is not None:
             done(k)

@@ -54,7 +54,7 @@ from cbca.run.outcome import (
     RunResult,
     exit_code,
 )
-from cbca.run.warm import cache_cold, warm_up
+from cbca.run.warm import STEP_LOOPS, cache_cold, loops_of, warm_up
 
 __all__ = [
     "EXIT_BUG",
@@ -64,6 +64,7 @@ __all__ = [
     "EXIT_OK",
     "EXIT_TERMINATED",
     "STATUSES",
+    "STEP_LOOPS",
     "TOL_BOUND",
     "Check",
     "Event",
@@ -76,6 +77,7 @@ __all__ = [
     "evaluate",
     "exit_code",
     "junit_xml",
+    "loops_of",
     "recording_stems",
     "report_entry",
     "report_json",

@@ -3,12 +3,13 @@ before the first scenario runs (the CLI, batches, sweeps and the pytest plugin c
 
 On a cold cache (:func:`cache_cold`) and a machine with two cores or more, the compile is
 shared with a helper process (docs/architecture.md, "Compiling the core"): this process
-compiles the step loop (cbca.core.precompile) while the helper, a Python process that runs
-:func:`helper_share`, compiles two of the loop's callees, the set-up steps, every built-in
-sampling law and the behaviour entry of the 4.6.1 example into the same cache. The example
-run that ends the warm-up then loads what the helper compiled; when the step loop's typing
-here needs one of the helper's callees first, it waits for the helper's copy instead of
-compiling it twice. A helper that cannot start or fails costs nothing but the time it would
+compiles the step loops the batch runs (cbca.core.precompile: the per-pair one, the scan
+one or both) while the helper, a Python process that runs :func:`helper_share`, compiles
+the heaviest of their callees, their set-up steps, every built-in sampling law, the entry
+of runs without behaviours and the one of the 4.6.1 example into the same cache. The
+example run that ends the warm-up, and the batch's runs, then load what the helper
+compiled; when a step loop's typing here needs one of the helper's callees first, it waits
+for the helper's copy instead of compiling it twice. A helper that cannot start or fails costs nothing but the time it would
 have saved: whatever is not in the cache is compiled here, as without it.
 ``CBCA_COMPILE_HELPER=0`` turns it off.
 """
@@ -31,14 +32,16 @@ HELPER_WAIT_S = 60.0
 
 _WARM: list = []
 
+#: The step loops (cbca.core.precompile.LOOPS): the source of each and the name of its
+#: cache index in numba's cache folders
+STEP_LOOPS = {"pair": ("simulate.py", "simulate._run"), "scan": ("scan.py", "scan._run_scan")}
 
-def cache_cold() -> bool:
-    """Whether the numba core has no cached compilation yet, so that the first run compiles
-    it (~15 s). A guess from file names and times, without importing numba: the index of the
-    core's step loop (``_run``) older than its source (or absent) in numba's cache folders."""
+
+def _loop_cold(loop: str) -> bool:
     import cbca
 
-    src = Path(cbca.__file__).parent / "core" / "simulate.py"
+    source, name = STEP_LOOPS[loop]
+    src = Path(cbca.__file__).parent / "core" / source
     try:
         src_mtime = src.stat().st_mtime
     except OSError:
@@ -48,13 +51,42 @@ def cache_cold() -> bool:
     else:
         dirs = [str(src.parent / "__pycache__"), os.path.expanduser("~/.cache/numba/*")]
     for d in dirs:
-        for idx in glob.glob(os.path.join(d, "simulate._run-*.nbi")):
+        for idx in glob.glob(os.path.join(d, f"{name}-*.nbi")):
             try:
                 if os.stat(idx).st_mtime >= src_mtime:
                     return False
             except OSError:
                 continue
     return True
+
+
+def cache_cold(loops=("pair",)) -> bool:
+    """Whether one of the step loops ``loops`` ("pair", "scan") has no cached compilation
+    yet, so that the first run compiles it (~15 s each). A guess from file names and times,
+    without importing numba: the index of the loop's function (``_run``, ``_run_scan``)
+    older than its source (or absent) in numba's cache folders."""
+    return any(_loop_cold(loop) for loop in loops)
+
+
+def loops_of(paths) -> tuple[str, ...]:
+    """The step loops that these scenario files run: "scan" for a file with an
+    ``observation = "scan"`` anywhere, else "pair" (read as plain TOML, not validated: a
+    file that does not parse counts for nothing here, and its run reports it)."""
+    import tomllib
+
+    def scan(node) -> bool:
+        if isinstance(node, dict):
+            return node.get("observation") == "scan" or any(scan(v) for v in node.values())
+        return isinstance(node, list) and any(scan(v) for v in node)
+
+    found = set()
+    for p in paths:
+        try:
+            with open(p, "rb") as f:
+                found.add("scan" if scan(tomllib.load(f)) else "pair")
+        except (OSError, ValueError):
+            continue
+    return tuple(loop for loop in STEP_LOOPS if loop in found)
 
 
 def _cores() -> int:
@@ -64,20 +96,21 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def helper_wanted() -> bool:
-    """Whether a warm-up now would share its compile with a helper process."""
+def helper_wanted(loops=("pair",)) -> bool:
+    """Whether a warm-up of ``loops`` now would share its compile with a helper process."""
     from cbca.core._jit import DISABLE_JIT
 
     if DISABLE_JIT or os.environ.get(HELPER_ENV, "") == "0" or _cores() < 2:
         return False
-    return cache_cold()
+    return cache_cold(loops)
 
 
-#: What the helper runs (after ``python -c``)
-HELPER_CODE = "from cbca.run.warm import helper_share; helper_share()"
+def _helper_code(loops) -> str:
+    """What the helper runs (after ``python -c``)."""
+    return f"from cbca.run.warm import helper_share; helper_share({tuple(loops)!r})"
 
 
-def _start_helper(code: str = HELPER_CODE) -> subprocess.Popen | None:
+def _start_helper(code: str) -> subprocess.Popen | None:
     """A Python process running ``code`` (:func:`helper_share`) on this cbca: its folder
     first on the helper's path, its output a pipe; None if it cannot start."""
     import cbca
@@ -99,7 +132,8 @@ def _start_helper(code: str = HELPER_CODE) -> subprocess.Popen | None:
 
 
 class _Done:
-    """What the helper has compiled so far: it prints the index of each PLAN item done."""
+    """What the helper has compiled so far: it prints ``loop:k`` after the k-th function
+    of that step loop's share (cbca.core.precompile.LOOPS)."""
 
     def __init__(self, proc: subprocess.Popen):
         self.done: set[str] = set()
@@ -122,7 +156,7 @@ class _Done:
 
 
 @contextlib.contextmanager
-def _waiting_for(done: _Done, plan):
+def _waiting_for(done: _Done, loop: str, plan):
     """While the step loop compiles here: a PLAN function that its typing needs for the
     planned signature waits for the helper's copy (then loads it from the cache) instead of
     compiling it a second time; it compiles here if the helper ends without it."""
@@ -130,7 +164,7 @@ def _waiting_for(done: _Done, plan):
     for k, (fn, args) in enumerate(plan):
         numba_compile = fn.compile
 
-        def compile(sig, numba_compile=numba_compile, args=args, key=str(k)):
+        def compile(sig, numba_compile=numba_compile, args=args, key=f"{loop}:{k}"):
             if tuple(sig) == args:
                 done.wait_for(key)
             return numba_compile(sig)
@@ -144,25 +178,34 @@ def _waiting_for(done: _Done, plan):
             del fn.compile
 
 
-def warm_up() -> None:
-    """Compile or load the numba core once, before any worker process starts."""
+def warm_up(loops=("pair",)) -> None:
+    """Compile or load the numba core's step loops ``loops`` ("pair", "scan"; see
+    :func:`loops_of`) once, before any worker process starts; the per-pair loop with a run
+    of the 4.6.1 example, which loads its set-up steps and entry too."""
     if _WARM:
         return
-    from cbca.api import simulate
-    from cbca.api.examples import example_461
+    from cbca.core import precompile
 
-    helper = _start_helper() if helper_wanted() else None
+    loops = tuple(loop for loop in STEP_LOOPS if loop in loops)
+    helper = _start_helper(_helper_code(loops)) if helper_wanted(loops) else None
     try:
+        done = _Done(helper) if helper is not None else None
+        for loop in loops:
+            if done is None:
+                precompile.compile_step_loop(loop)
+                continue
+            with _waiting_for(done, loop, precompile.LOOPS[loop][2]):
+                precompile.compile_step_loop(loop)
         if helper is not None:
-            from cbca.core import precompile
-
-            with _waiting_for(_Done(helper), precompile.PLAN):
-                precompile.compile_step_loop()
             try:
                 helper.wait(HELPER_WAIT_S)
             except subprocess.TimeoutExpired:
                 pass
-        simulate(example_461("corrected"), 0.01, 0.001)
+        if "pair" in loops:
+            from cbca.api import simulate
+            from cbca.api.examples import example_461
+
+            simulate(example_461("corrected"), 0.01, 0.001)
     finally:
         if helper is not None:
             if helper.poll() is None:
@@ -172,13 +215,19 @@ def warm_up() -> None:
     _WARM.append(True)
 
 
-def helper_share() -> None:
-    """The helper's share of a cold compile (see the module docstring)."""
+def helper_share(loops=("pair",)) -> None:
+    """The helper's share of a cold compile of ``loops`` (see the module docstring)."""
     from cbca.core import precompile
 
-    precompile.compile_plan(lambda k: print(k, flush=True))  # (read by the warm-up's _Done)
+    for loop in loops:
+        precompile.compile_plan(loop, lambda k, loop=loop: print(f"{loop}:{k}", flush=True))
     precompile.compile_laws()
-    from cbca.api.examples import example_461
-    from cbca.api.simulation import pack
+    from cbca.behaviours import kernels
+    from cbca.behaviours.entry import entry_of
 
-    pack(example_461("corrected"), 0.01, 0.001, guarantees=False)  # its behaviour entry
+    entry_of(kernels.idle)  # the entry of runs without behaviours (cbca.api's slot filler)
+    if "pair" in loops:
+        from cbca.api.examples import example_461
+        from cbca.api.simulation import pack
+
+        pack(example_461("corrected"), 0.01, 0.001, guarantees=False)  # its behaviour entry
