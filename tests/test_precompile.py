@@ -100,7 +100,8 @@ def test_declared_signatures_and_a_shared_compile(tmp_path):
     used: a wrong one would only make the shared compile slower, so this is its check; and
     neither step loop compiled a function for a literal and again for its type. Then,
     on another empty cache, the warm-up shares the compile with its helper: the helper
-    succeeds, a run afterwards compiles nothing, and its numbers are the same to the bit."""
+    succeeds, a run afterwards compiles nothing, and its numbers are the same to the bit;
+    and they are again in a third process that loads what the two cached."""
     one = _fresh(_ONE_PROCESS, tmp_path / "one", CBCA_COMPILE_HELPER="0")
     for loop in ("pair", "scan"):
         assert one[loop], f"the declared arguments of the {loop} loop are not the ones it takes"
@@ -116,6 +117,9 @@ def test_declared_signatures_and_a_shared_compile(tmp_path):
     assert shared["compiled_after"] == 0
     assert shared["cold_after"] is False
     assert (shared["d"], shared["d_scan"]) == (one["d"], one["d_scan"])
+    # and what the two processes cached loads, links and runs in a third
+    loaded = _fresh("import json\n" + _RUNS + "print(json.dumps(out))\n", tmp_path / "shared")
+    assert (loaded["d"], loaded["d_scan"]) == (one["d"], one["d_scan"])
 
 
 @pytest.fixture

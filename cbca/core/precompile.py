@@ -148,15 +148,19 @@ SCAN_ARGS = (
     f8,
 )
 
-#: The helper's share of the scan loop, as PLAN's: its heaviest callee (~7 s, which
-#: ``_run_scan``'s typing reaches after ~5 s; the lighter one before it, ``_sweeps``,
-#: compiles here meanwhile), then the set-up steps of ``scan.simulate_scan`` but
-#: ``_fastest``, which ``_run_scan`` calls first (the step loop would wait for it).
+#: The helper's share of the scan loop, as PLAN's: its heaviest callee, every strategy
+#: agent's step (~4 s, which ``_run_scan``'s typing reaches after ~5 s, through
+#: ``_strategy_steps_parallel``; ``_sweeps`` before it compiles here meanwhile), then the
+#: set-up steps of ``scan.simulate_scan`` but ``_fastest``, which ``_run_scan`` calls first
+#: (the step loop would wait for it). Not ``_strategy_steps_parallel`` itself: a parallel
+#: function loaded from the cache links into a caller that compiles, runs, and is cached,
+#: but that cached caller crashes the next process that loads it (its parallel kernel's
+#: code is missing; tests/test_precompile.py runs the cache in a fresh process).
 SCAN_PLAN = (
-    # _strategy_steps_parallel(n_chunks, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar)
+    # _strategy_steps(lo, hi, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar)
     (
-        scan._strategy_steps_parallel,
-        (i8, i8_1d, i8, f8, f8, f8, AGENTS_T, MOTION_T, SWEEPS_T)
+        scan._strategy_steps,
+        (i8, i8, i8_1d, i8, f8, f8, f8, AGENTS_T, MOTION_T, SWEEPS_T)
         + (types.Tuple((f8_1d, i8_1d, i8_1d)), f8_1d),
     ),
     PLAN[2],  # new_motion
