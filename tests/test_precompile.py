@@ -126,7 +126,7 @@ def test_declared_signatures_and_a_shared_compile(tmp_path):
 def rewarm(monkeypatch):
     """warm_up as on a cold cache (the cache itself is warm: everything loads), with a
     helper that runs the code given to ``helper_runs``; the helpers started, in a list."""
-    monkeypatch.setattr(warm, "_WARM", [])
+    monkeypatch.setattr(warm, "_WARM", set())
     monkeypatch.setattr(warm, "helper_wanted", lambda loops: True)
     started = []
     real = warm._start_helper
@@ -144,7 +144,7 @@ def test_a_helper_that_fails_changes_nothing(rewarm):
     helper_runs("raise SystemExit(3)")
     warm.warm_up()
     assert started[0].returncode == 3
-    assert warm._WARM == [True]
+    assert warm._WARM == {"pair"}
 
 
 def test_an_interrupted_warm_up_leaves_no_helper_behind(rewarm, monkeypatch):
@@ -159,7 +159,7 @@ def test_an_interrupted_warm_up_leaves_no_helper_behind(rewarm, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         warm.warm_up()
     assert started[0].returncode is not None  # killed and reaped
-    assert warm._WARM == []
+    assert warm._WARM == set()
 
 
 def test_no_helper_when_turned_off_or_warm(monkeypatch):
@@ -177,8 +177,9 @@ def test_no_helper_when_turned_off_or_warm(monkeypatch):
 
 
 def test_the_step_loops_a_batch_runs(tmp_path):
-    """Read from the files as plain TOML: the scan loop only for a file that asks for it,
-    and a file that does not parse counts for nothing (its run reports it)."""
+    """Read from the files as plain TOML: the scan loop only for a file that asks for it;
+    a file that does not parse, or is not a regular file, counts for nothing (its run
+    reports it)."""
     pair = tmp_path / "pair.toml"
     pair.write_text('[[agents]]\nstrategy = { observation = "pair" }\n')
     scan = tmp_path / "scan.toml"
@@ -189,6 +190,9 @@ def test_the_step_loops_a_batch_runs(tmp_path):
     assert warm.loops_of([scan]) == ("scan",)
     assert warm.loops_of([scan, pair, bad, tmp_path / "missing.toml"]) == ("pair", "scan")
     assert warm.loops_of([bad]) == ()
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    assert warm.loops_of([fifo, scan]) == ("scan",)  # not read: it would block
     shipped = sorted(ROOT.glob("scenarios/*.toml"))
     assert set(warm.loops_of(shipped)) == {"pair", "scan"}
 

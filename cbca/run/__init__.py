@@ -226,7 +226,7 @@ def _prepare_child(send, path: str, options: RunOptions, index: int, total: int,
 def _prepare_isolated(path: str, options: RunOptions, emit, index: int, total: int, want: bool):
     """:func:`_prepare` in a child process: plugin code (loading, kernels) cannot take this
     process down. A dead child is a behaviour crash; kernels that raised, a behaviour error."""
-    warm_up()  # the core loaded here once, not in every child
+    warm_up(loops_of([path]) or ("pair",))  # the core loaded here once, not in every child
     child = isolate.Child(_prepare_child, (path, options, index, total, want))
     loaded: dict = {}
 

@@ -100,7 +100,7 @@ def _warm(paths: Sequence[str], emit) -> None:
     from cbca import run as pkg
 
     emit(Event("compiling", message="loading the numba core"))
-    pkg.warm_up()
+    pkg.warm_up(pkg.loops_of(paths) or ("pair",))
     plugin_paths = [p for p in paths if isolate.names_plugins(p)]
     if plugin_paths:
         child = isolate.Child(_warm_child, (plugin_paths,))

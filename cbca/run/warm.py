@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import glob
 import os
+import stat
 import subprocess
 import sys
 import threading
@@ -30,7 +31,7 @@ HELPER_ENV = "CBCA_COMPILE_HELPER"
 #: helper's share is the smaller one, and it is stopped after this.
 HELPER_WAIT_S = 60.0
 
-_WARM: list = []
+_WARM: set = set()  # the step loops warmed in this process
 
 #: The step loops (cbca.core.precompile.LOOPS): the source of each and the name of its
 #: cache index in numba's cache folders
@@ -71,7 +72,8 @@ def cache_cold(loops=("pair",)) -> bool:
 def loops_of(paths) -> tuple[str, ...]:
     """The step loops that these scenario files run: "scan" for a file with an
     ``observation = "scan"`` anywhere, else "pair" (read as plain TOML, not validated: a
-    file that does not parse counts for nothing here, and its run reports it)."""
+    file that is not a regular file or does not parse counts for nothing here, and its run
+    reports it)."""
     import tomllib
 
     def scan(node) -> bool:
@@ -82,6 +84,8 @@ def loops_of(paths) -> tuple[str, ...]:
     found = set()
     for p in paths:
         try:
+            if not stat.S_ISREG(os.stat(p).st_mode):  # a FIFO would block here
+                continue
             with open(p, "rb") as f:
                 found.add("scan" if scan(tomllib.load(f)) else "pair")
         except (OSError, ValueError):
@@ -180,13 +184,13 @@ def _waiting_for(done: _Done, loop: str, plan):
 
 def warm_up(loops=("pair",)) -> None:
     """Compile or load the numba core's step loops ``loops`` ("pair", "scan"; see
-    :func:`loops_of`) once, before any worker process starts; the per-pair loop with a run
-    of the 4.6.1 example, which loads its set-up steps and entry too."""
-    if _WARM:
+    :func:`loops_of`) once per process, before any worker process starts; the per-pair loop
+    with a run of the 4.6.1 example, which loads its set-up steps and entry too."""
+    loops = tuple(loop for loop in STEP_LOOPS if loop in loops and loop not in _WARM)
+    if not loops:
         return
     from cbca.core import precompile
 
-    loops = tuple(loop for loop in STEP_LOOPS if loop in loops)
     helper = _start_helper(_helper_code(loops)) if helper_wanted(loops) else None
     try:
         done = _Done(helper) if helper is not None else None
@@ -212,7 +216,7 @@ def warm_up(loops=("pair",)) -> None:
                 helper.kill()
             helper.wait()
             helper.stdout.close()
-    _WARM.append(True)
+    _WARM.update(loops)
 
 
 def helper_share(loops=("pair",)) -> None:
