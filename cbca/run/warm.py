@@ -115,20 +115,16 @@ def _helper_code(loops) -> str:
 
 
 def _start_helper(code: str) -> subprocess.Popen | None:
-    """A Python process running ``code`` (:func:`helper_share`) on this cbca: its folder
-    first on the helper's path, its output a pipe; None if it cannot start."""
-    import cbca
-
-    env = dict(os.environ)
-    root = str(Path(cbca.__file__).resolve().parent.parent)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH", "")) if p)
+    """A Python process running ``code`` (:func:`helper_share`), its output a pipe; None if
+    it cannot start. It imports cbca as this process did: same interpreter, environment and
+    working folder. (Were it another cbca, its work would land in another cache and be
+    lost, nothing worse: this process compiles what it does not find.)"""
     try:
         return subprocess.Popen(
             [sys.executable, "-c", code],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
-            env=env,
             text=True,
         )
     except OSError:
