@@ -71,26 +71,15 @@ PAIRS_T = types.NamedTuple((f8_2d, i8_1d, f8_1d, i8_2d) + (i8_1d,) * 5 + (f8_1d,
 RECORDS_T = types.NamedTuple((f8_1d, f8_3d, f8_3d, f8_3d, f8_3d), Records)
 TABLES_T = types.NamedUniTuple(f8_2d, len(Tables._fields), Tables)
 
+#: The arguments both step loops begin and end with: (behs, laws, ag, mo), and (dt,
+#: n_steps, record_every, rec, tables, control)
+_HEAD = (BEHS_T, LAWS_T, AGENTS_T, MOTION_T)
+_TAIL = (f8, i8, i8, RECORDS_T, TABLES_T, i8_1d)
+THR_T = types.UniTuple(f8_1d, 2)  # run_thresholds: squared speed limits, (4.5) limits
+
 #: ``simulate._run(behs, laws, ag, mo, sch, pr, stats, thr, counts, cut, dt, n_steps,
 #: record_every, rec, tables, control)``, as ``simulate.simulate`` calls it
-RUN_ARGS = (
-    BEHS_T,
-    LAWS_T,
-    AGENTS_T,
-    MOTION_T,
-    SCHEDULES_T,
-    PAIRS_T,
-    f8_2d,
-    types.UniTuple(f8_1d, 2),
-    i8_1d,
-    f8,
-    f8,
-    i8,
-    i8,
-    RECORDS_T,
-    TABLES_T,
-    i8_1d,
-)
+RUN_ARGS = _HEAD + (SCHEDULES_T, PAIRS_T, f8_2d, THR_T, i8_1d, f8) + _TAIL
 
 #: What the helper process compiles, in this order: ``(function, argument types)``. First
 #: the two callees of ``_run`` that its typing reaches after ~3 s and ~8 s (so that they
@@ -121,31 +110,10 @@ LISTS_T = types.NamedTuple((i8_1d, i8_1d, f8_2d, f8_1d), NeighbourLists)
 #: record_every, rec, tables, control_, cert_t, cert_obs, cert_oth, pair_rbar, threads,
 #: strat, nl, skin)``, as ``scan.simulate_scan`` calls it
 SCAN_ARGS = (
-    BEHS_T,
-    LAWS_T,
-    AGENTS_T,
-    MOTION_T,
-    SWEEPS_T,
-    PAIRS_T,
-    f8_2d,
-    types.UniTuple(f8_1d, 2),
-    i8_1d,
-    f8,
-    f8,
-    f8,
-    i8,
-    i8,
-    RECORDS_T,
-    TABLES_T,
-    i8_1d,
-    f8_1d,
-    i8_1d,
-    i8_1d,
-    f8_1d,
-    i8,
-    i8_1d,
-    LISTS_T,
-    f8,
+    _HEAD
+    + (SWEEPS_T, PAIRS_T, f8_2d, THR_T, i8_1d, f8, f8)
+    + _TAIL
+    + (f8_1d, i8_1d, i8_1d, f8_1d, i8, i8_1d, LISTS_T, f8)
 )
 
 #: The helper's share of the scan loop, as PLAN's: its heaviest callee, every strategy

@@ -33,8 +33,8 @@ HELPER_WAIT_S = 60.0
 
 _WARM: set = set()  # the step loops warmed in this process
 
-#: The step loops (cbca.core.precompile.LOOPS): the source of each and the name of its
-#: cache index in numba's cache folders
+#: The step loops (cbca.core.precompile.LOOPS, by the same names): the source of each and
+#: the name of its cache index in numba's cache folders, known here without importing numba
 STEP_LOOPS = {"pair": ("simulate.py", "simulate._run"), "scan": ("scan.py", "scan._run_scan")}
 
 
@@ -191,10 +191,8 @@ def warm_up(loops=("pair",)) -> None:
     try:
         done = _Done(helper) if helper is not None else None
         for loop in loops:
-            if done is None:
-                precompile.compile_step_loop(loop)
-                continue
-            with _waiting_for(done, loop, precompile.LOOPS[loop][2]):
+            plan = precompile.LOOPS[loop][2]
+            with _waiting_for(done, loop, plan) if done else contextlib.nullcontext():
                 precompile.compile_step_loop(loop)
         if helper is not None:
             try:
