@@ -6,11 +6,14 @@ where a warm run's time goes (imports, numba's cache loads, counts of overloads 
     python benchmarks/bench_cli.py            # the figures (the cold run compiles: ~20 s)
     python benchmarks/bench_cli.py --quick    # smoke run (CI): warm runs, one repetition
     python benchmarks/bench_cli.py --against ../old   # also: the cold run of that checkout
+    python benchmarks/bench_cli.py --against ../old --cold-run all  # cold: every scenario
 
 ``--against PATH`` runs the cold first run of another checkout of cbca too (on PYTHONPATH,
 each with an empty numba cache of its own), in turns with this tree's, ``--cold N`` times
 each (default 2), and prints the ratio of the medians: the machine's speed swings by a
-quarter over a day, the ratio much less.
+quarter over a day, the ratio much less. ``--cold-run all`` makes the cold run the README's
+main job without recordings (``cbca run scenarios/*.toml --no-record``), which compiles
+both step loops and the behaviours' kernels, instead of the 4.6.1 scenario.
 
 On a loaded machine trust the shares of the breakdown (and the counts) more than wall times.
 
@@ -139,6 +142,12 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--against", metavar="PATH", help="also the cold run of this checkout")
     ap.add_argument("--cold", type=int, default=0, metavar="N", help="cold runs of each")
+    ap.add_argument(
+        "--cold-run",
+        choices=("4.6.1", "all"),
+        default="4.6.1",
+        help="what the cold run runs: the 4.6.1 scenario, or every shipped scenario",
+    )
     args = ap.parse_args()
     n = 1 if args.quick else 5
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
@@ -166,21 +175,26 @@ def main() -> None:
     ratio = None
     if not args.quick:
         k = args.cold or (2 if args.against else 1)
+        files = [str(SCENARIO)]
+        if args.cold_run == "all":
+            files = sorted(str(p) for p in (ROOT / "scenarios").glob("*.toml"))
+        cold_run = cbca() + ["run", *files, "--no-record"]
         mine, theirs = [], []
         for i in range(k):
-            turn = [(mine, run, env, ROOT)]
+            turn = [(mine, cold_run, env, ROOT)]
             if args.against:
                 there = Path(args.against).resolve()  # (its folder first on sys.path too)
                 other = dict(env, PYTHONPATH=str(there))
-                other_run = [sys.executable, "-m", "cbca.cli", "run", str(SCENARIO), "--no-record"]
+                other_run = [sys.executable, "-m", "cbca.cli", "run", *files, "--no-record"]
                 turn.append((theirs, other_run, other, there))
             for out, cmd, e, cwd in turn if i % 2 == 0 else turn[::-1]:
                 with tempfile.TemporaryDirectory() as d:
                     out.append(wall(cmd, dict(e, NUMBA_CACHE_DIR=d), 1, cwd=cwd))
         med = lambda xs, j: statistics.median(x[j] for x in xs)  # noqa: E731
+        what, target = ("4.6.1", "<= 20 s") if args.cold_run == "4.6.1" else ("all", "reported")
         rows.append(
-            (f"cbca run 4.6.1 --no-record, cold cache ({k}x)", med(mine, 0), med(mine, 1),
-             "<= 20 s")
+            (f"cbca run {what} --no-record, cold cache ({k}x)", med(mine, 0), med(mine, 1),
+             target)
         )  # fmt: skip
         if theirs:
             rows.append((f"  the same, {args.against}", med(theirs, 0), med(theirs, 1), "baseline"))

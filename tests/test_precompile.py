@@ -78,18 +78,19 @@ from cbca.run import warm
 started = []
 start = warm._start_helper
 warm._start_helper = lambda code: started.append(start(code)) or started[-1]
-assert warm.helper_wanted(("pair", "scan"))
-warm.warm_up(("pair", "scan"))
-compiled = []
+here, compiled = [], []  # compiled in this process: during the warm-up, after it
 class Count(event.Listener):
-    def on_start(self, ev): compiled.append(1)
+    def on_start(self, ev): (compiled if warm._WARM else here).append(ev.data["dispatcher"])
     def on_end(self, ev): pass
 event.register("numba:compile", Count())
+assert warm.helper_wanted(("pair", "scan"))
+warm.warm_up(("pair", "scan"))
 """
     + _RUNS
     + """
 out.update(helper=started[0].returncode, compiled_after=len(compiled),
-           cold_after=warm.cache_cold(("pair", "scan")))
+           cold_after=warm.cache_cold(("pair", "scan")),
+           here=sorted({d.py_func.__name__ for d in here}))
 print(json.dumps(out))
 """
 )
@@ -100,7 +101,8 @@ def test_declared_signatures_and_a_shared_compile(tmp_path):
     used: a wrong one would only make the shared compile slower, so this is its check; and
     neither step loop compiled a function for a literal and again for its type. Then,
     on another empty cache, the warm-up shares the compile with its helper: the helper
-    succeeds, a run afterwards compiles nothing, and its numbers are the same to the bit;
+    succeeds and compiles the per-pair loop (this process the scan loop), a run afterwards
+    compiles nothing, and its numbers are the same to the bit;
     and they are again in a third process that loads what the two cached."""
     one = _fresh(_ONE_PROCESS, tmp_path / "one", CBCA_COMPILE_HELPER="0")
     for loop in ("pair", "scan"):
@@ -114,6 +116,10 @@ def test_declared_signatures_and_a_shared_compile(tmp_path):
         pytest.skip("one core: the warm-up starts no helper")
     shared = _fresh(_SHARED, tmp_path / "shared")
     assert shared["helper"] == 0
+    # the two loops divided (warm.split): the scan loop compiled here, the per-pair loop
+    # and the scan loop's share in the helper, and loaded here from the cache
+    assert "_run_scan" in shared["here"]
+    assert not {"_run", "_strategy_steps"} & set(shared["here"]), shared["here"]
     assert shared["compiled_after"] == 0
     assert shared["cold_after"] is False
     assert (shared["d"], shared["d_scan"]) == (one["d"], one["d_scan"])
@@ -145,6 +151,29 @@ def test_a_helper_that_fails_changes_nothing(rewarm):
     warm.warm_up()
     assert started[0].returncode == 3
     assert warm._WARM == {"pair"}
+
+
+def test_both_loops_are_divided_and_a_failing_helper_changes_nothing(rewarm, monkeypatch):
+    """With both step loops, this process compiles the scan loop while the helper is given
+    the per-pair loop whole (warm.split); when the helper fails, the per-pair loop is
+    compiled (here: loaded) in this process after it."""
+    assert warm.split(("pair", "scan")) == (("scan",), ("pair",))
+    assert warm.split(("pair",)) == (("pair",), ())
+    assert warm.split(("scan",)) == (("scan",), ())
+    assert "whole=('pair',)" in warm._helper_code(("pair", "scan"))
+    started, helper_runs = rewarm
+    helper_runs("raise SystemExit(3)")
+    from cbca.core import precompile
+
+    calls = []
+    real = precompile.compile_step_loop
+    monkeypatch.setattr(
+        precompile, "compile_step_loop", lambda loop: calls.append(loop) or real(loop)
+    )
+    warm.warm_up(("pair", "scan"))
+    assert started[0].returncode == 3
+    assert calls == ["scan", "pair"]
+    assert warm._WARM == {"pair", "scan"}
 
 
 def test_an_interrupted_warm_up_leaves_no_helper_behind(rewarm, monkeypatch):

@@ -2,15 +2,17 @@
 before the first scenario runs (the CLI, batches, sweeps and the pytest plugin call it).
 
 On a cold cache (:func:`cache_cold`) and a machine with two cores or more, the compile is
-shared with a helper process (docs/architecture.md, "Compiling the core"): this process
-compiles the step loops the batch runs (cbca.core.precompile: the per-pair one, the scan
-one or both) while the helper, a Python process that runs :func:`helper_share`, compiles
-the heaviest of their callees, their set-up steps, every built-in sampling law, the entry
-of runs without behaviours and the one of the 4.6.1 example into the same cache. The
-example run that ends the warm-up, and the batch's runs, then load what the helper
-compiled; when a step loop's typing here needs one of the helper's callees first, it waits
-for the helper's copy instead of compiling it twice. A helper that cannot start or fails costs nothing but the time it would
-have saved: whatever is not in the cache is compiled here, as without it.
+shared with a helper process (docs/architecture.md, "Compiling the core"), a Python
+process that runs :func:`helper_share` into the same cache. For a batch of one step loop
+(cbca.core.precompile: the per-pair one or the scan one), this process compiles the loop
+while the helper compiles the heaviest of its callees and its set-up steps; for a batch
+of both (:func:`split`), this process compiles the scan loop, the longer one, and the
+helper its callees first, then the whole per-pair loop. The helper then compiles every
+built-in sampling law, the entry of runs without behaviours and the one of the 4.6.1
+example. This process then loads what the helper compiled; when a step loop's typing here
+needs one of the helper's callees first, it waits for the helper's copy instead of
+compiling it twice. A helper that cannot start or fails costs nothing but the time it
+would have saved: whatever is not in the cache is compiled here, as without it.
 ``CBCA_COMPILE_HELPER=0`` turns it off.
 """
 
@@ -27,8 +29,9 @@ from pathlib import Path
 
 #: Set to "0" to compile on a cold cache in this process only.
 HELPER_ENV = "CBCA_COMPILE_HELPER"
-#: How long the warm-up waits for the helper once its own share is compiled (s); the
-#: helper's share is the smaller one, and it is stopped after this.
+#: How long the warm-up waits for the helper once its own loops are compiled (s): the
+#: helper's share is the smaller one, or about as long (a loop whole, with both loops);
+#: it is stopped after this, and what it has not cached is compiled here.
 HELPER_WAIT_S = 60.0
 
 _WARM: set = set()  # the step loops warmed in this process
@@ -109,9 +112,24 @@ def helper_wanted(loops=("pair",)) -> bool:
     return cache_cold(loops)
 
 
+def split(loops) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """How a shared cold compile of ``loops`` divides the step loops: (those compiled
+    here, those the helper compiles whole). With both, the helper takes the per-pair loop
+    (~18 s alone on the project's 2-core machine) while this process compiles the scan loop
+    (~34 s alone, ~25 s with the helper's share of it): one after the other here, they had
+    taken ~36 s with the helper idle for the last 19 (benchmarks/README.md, "fifth pass")."""
+    loops = tuple(loops)
+    if "pair" in loops and "scan" in loops:
+        return tuple(loop for loop in loops if loop != "pair"), ("pair",)
+    return loops, ()
+
+
 def _helper_code(loops) -> str:
     """What the helper runs (after ``python -c``)."""
-    return f"from cbca.run.warm import helper_share; helper_share({tuple(loops)!r})"
+    whole = split(loops)[1]
+    return (
+        f"from cbca.run.warm import helper_share; helper_share({tuple(loops)!r}, whole={whole!r})"
+    )
 
 
 def _start_helper(code: str) -> subprocess.Popen | None:
@@ -188,9 +206,10 @@ def warm_up(loops=("pair",)) -> None:
     from cbca.core import precompile
 
     helper = _start_helper(_helper_code(loops)) if helper_wanted(loops) else None
+    here, whole = split(loops) if helper is not None else (loops, ())
     try:
         done = _Done(helper) if helper is not None else None
-        for loop in loops:
+        for loop in here:
             plan = precompile.LOOPS[loop][2]
             with _waiting_for(done, loop, plan) if done else contextlib.nullcontext():
                 precompile.compile_step_loop(loop)
@@ -199,6 +218,8 @@ def warm_up(loops=("pair",)) -> None:
                 helper.wait(HELPER_WAIT_S)
             except subprocess.TimeoutExpired:
                 pass
+        for loop in whole:  # loaded from the helper's compile (compiled here if it failed)
+            precompile.compile_step_loop(loop)
         if "pair" in loops:
             from cbca.api import simulate
             from cbca.api.examples import example_461
@@ -213,12 +234,16 @@ def warm_up(loops=("pair",)) -> None:
     _WARM.update(loops)
 
 
-def helper_share(loops=("pair",)) -> None:
-    """The helper's share of a cold compile of ``loops`` (see the module docstring)."""
+def helper_share(loops=("pair",), whole=()) -> None:
+    """The helper's share of a cold compile of ``loops`` (see the module docstring): the
+    shares of the loops compiled in the warm-up's process first (its typing may wait for
+    them), then those of the loops in ``whole`` and those loops themselves."""
     from cbca.core import precompile
 
-    for loop in loops:
+    for loop in sorted(loops, key=lambda loop: loop in whole):
         precompile.compile_plan(loop, lambda k, loop=loop: print(f"{loop}:{k}", flush=True))
+    for loop in whole:
+        precompile.compile_step_loop(loop)
     precompile.compile_laws()
     from cbca.behaviours import kernels
     from cbca.behaviours.entry import entry_of
