@@ -11,7 +11,11 @@ expectation (``cbca run`` exit 0 for that file); a failure prints the same expla
 ``cbca run`` (which check failed, by how much, when; why it is not guaranteed).
 
 Runs never record (pass ``--cbca-out DIR`` to write the recordings). Importing this module is
-cheap (no numba, no rerun): the project's own test run does not pay for it.
+cheap (no numba, no rerun): the project's own test run does not pay for it. On a cold numba
+cache (a CI machine's first run), the first scenario item compiles the step loops that the
+selected items run before it runs, as ``cbca run`` does (cbca.run.warm: on two cores the
+compile is shared with a helper process), instead of each loop inside the first run that
+needs it.
 """
 
 from __future__ import annotations
@@ -109,10 +113,34 @@ class ScenarioFailed(Exception):
         self.outcome = outcome
 
 
+#: Whether this session's scenario items have had their warm-up (config.stash).
+_WARMED = pytest.StashKey[bool]()
+
+
+def _warm_up(session: pytest.Session) -> None:
+    """Compile the step loops that the session's scenario items run, when one of them is
+    not compiled yet (once per session; what ``cbca run`` does before its first file). A
+    warm-up that fails leaves the compile to the runs, which report what goes wrong."""
+    from cbca import run as runner
+
+    if not runner.cache_cold(runner.STEP_LOOPS):
+        return
+    paths = [str(item.path) for item in session.items if isinstance(item, ScenarioItem)]
+    loops = runner.loops_of(paths)
+    if loops and runner.cache_cold(loops):
+        try:
+            runner.warm_up(loops)
+        except Exception:  # noqa: BLE001, S110 - see the docstring
+            pass
+
+
 class ScenarioItem(pytest.Item):
     def runtest(self) -> None:
         from cbca.run import RunOptions, run_file
 
+        if not self.config.stash.get(_WARMED, False):
+            self.config.stash[_WARMED] = True
+            _warm_up(self.session)
         out = self.config.getoption("--cbca-out")
         o = run_file(str(self.path), RunOptions(record=out is not None, out_dir=out or "."))
         r = o.report

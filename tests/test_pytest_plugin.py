@@ -164,6 +164,30 @@ def test_a_plain_pytest_of_the_testpaths_collects_no_scenarios(pytester):
     pytester.runpytest("tests").assert_outcomes(passed=1, failed=1)
 
 
+def test_a_cold_cache_is_warmed_once_for_the_loops_of_the_selected_items(pytester, monkeypatch):
+    """On a cold numba cache the first scenario item asks the warm-up for the step loops of
+    the items selected, once per session, as cbca run does (a cold pytest scenarios/ took
+    72-75 s when each loop compiled inside the first run that needed it, 36-39 s with it)."""
+    import cbca.run
+
+    monkeypatch.setattr(cbca.run, "cache_cold", lambda loops: True)
+    asked = []
+    monkeypatch.setattr(cbca.run, "warm_up", lambda loops: asked.append(loops))
+    put(pytester, "ok.toml", small("ok"))
+    crowd = small("crowd", duration=-1.0)  # invalid: it fails before it would compile
+    crowd["agents"][0]["strategy"]["observation"] = "scan"
+    put(pytester, "crowd.toml", crowd)
+    pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=1, failed=1)
+    assert asked == [("pair", "scan")]
+    asked.clear()
+    pytester.runpytest("-p", "no:cacheprovider", "-k", "ok").assert_outcomes(passed=1)
+    assert asked == [("pair",)]
+    asked.clear()
+    monkeypatch.setattr(cbca.run, "cache_cold", lambda loops: False)
+    pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=1, failed=1)
+    assert asked == []
+
+
 def test_the_shipped_scenarios_run_as_tests(pytester):
     shipped = sorted((ROOT / "scenarios").rglob("*.toml"))
     res = pytester.runpytest(str(ROOT / "scenarios"), "-p", "no:cacheprovider")
