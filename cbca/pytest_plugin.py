@@ -128,10 +128,24 @@ def _warm_up(session: pytest.Session) -> None:
     paths = [str(item.path) for item in session.items if isinstance(item, ScenarioItem)]
     loops = runner.loops_of(paths)
     if loops and runner.cache_cold(loops):
+        _say(session.config, "cbca: compiling the numba core (first run only, ~15-40 s)")
         try:
             runner.warm_up(loops)
         except Exception:  # noqa: BLE001, S110 - see the docstring
             pass
+
+
+def _say(config: pytest.Config, line: str) -> None:
+    """A line on pytest's terminal, past its output capture (a long step is not a hang)."""
+    reporter = config.pluginmanager.get_plugin("terminalreporter")
+    capture = config.pluginmanager.get_plugin("capturemanager")
+    if reporter is None:
+        return
+    if capture is None:
+        reporter.write_line(line)
+        return
+    with capture.global_and_fixture_disabled():
+        reporter.write_line(line)
 
 
 class ScenarioItem(pytest.Item):

@@ -177,15 +177,19 @@ def test_a_cold_cache_is_warmed_once_for_the_loops_of_the_selected_items(pyteste
     crowd = small("crowd", duration=-1.0)  # invalid: it fails before it would compile
     crowd["agents"][0]["strategy"]["observation"] = "scan"
     put(pytester, "crowd.toml", crowd)
-    pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=1, failed=1)
+    res = pytester.runpytest("-p", "no:cacheprovider")
+    res.assert_outcomes(passed=1, failed=1)
     assert asked == [("pair", "scan")]
+    res.stdout.fnmatch_lines(["cbca: compiling the numba core (first run only*"])
     asked.clear()
     pytester.runpytest("-p", "no:cacheprovider", "-k", "ok").assert_outcomes(passed=1)
     assert asked == [("pair",)]
     asked.clear()
     monkeypatch.setattr(cbca.run, "cache_cold", lambda loops: False)
-    pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=1, failed=1)
+    res = pytester.runpytest("-p", "no:cacheprovider")
+    res.assert_outcomes(passed=1, failed=1)
     assert asked == []
+    assert "compiling" not in res.stdout.str()
 
 
 def test_the_shipped_scenarios_run_as_tests(pytester):
