@@ -226,6 +226,29 @@ def test_the_step_loops_a_batch_runs(tmp_path):
     assert set(warm.loops_of(shipped)) == {"pair", "scan"}
 
 
+def test_a_sweep_warms_the_step_loop_of_its_base(monkeypatch):
+    """Sweeps warm the loop their base scenario runs before the first sample (local
+    executors, one process or several, and each Dask worker), not always the per-pair one:
+    a cold sweep of a scan base compiled the per-pair loop it does not run, then the scan
+    loop alone inside its first sample."""
+    import tomllib
+
+    from cbca.sweep import executors
+
+    asked = []
+    monkeypatch.setattr(executors, "warm_up", lambda loops: asked.append(loops))
+    ring = tomllib.loads((ROOT / "scenarios" / "sweeps" / "crowd-ring.toml").read_text())
+    pair = tomllib.loads((ROOT / "scenarios" / "paper-4.6.1-noncooperative.toml").read_text())
+    assert warm.loops_in(ring) == ("scan",)
+    assert warm.loops_in(pair) == ("pair",)
+    for jobs in (1, 2):
+        with executors.LocalExecutor(jobs=jobs) as ex:
+            assert ex.map(ring, [], []) == []
+    executors._warm(pair)
+    executors._warm()
+    assert asked == [("scan",), ("scan",), ("pair",), ("pair",)]
+
+
 def test_a_scan_only_cold_run_warms_the_scan_loop_only(tmp_path, monkeypatch):
     """What cbca run asks the warm-up for: the loops its files run, when one is cold."""
     from typer.testing import CliRunner

@@ -54,7 +54,7 @@ from cbca.run.outcome import (
     RunResult,
     exit_code,
 )
-from cbca.run.warm import STEP_LOOPS, cache_cold, loops_of, warm_up
+from cbca.run.warm import STEP_LOOPS, cache_cold, loops_in, loops_of, warm_up
 
 __all__ = [
     "EXIT_BUG",
@@ -77,6 +77,7 @@ __all__ = [
     "evaluate",
     "exit_code",
     "junit_xml",
+    "loops_in",
     "loops_of",
     "recording_stems",
     "report_entry",

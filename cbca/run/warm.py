@@ -72,17 +72,23 @@ def cache_cold(loops=("pair",)) -> bool:
     return any(_loop_cold(loop) for loop in loops)
 
 
-def loops_of(paths) -> tuple[str, ...]:
-    """The step loops that these scenario files run: "scan" for a file with an
-    ``observation = "scan"`` anywhere, else "pair" (read as plain TOML, not validated: a
-    file that is not a regular file or does not parse counts for nothing here, and its run
-    reports it)."""
-    import tomllib
+def _scans(node) -> bool:
+    if isinstance(node, dict):
+        return node.get("observation") == "scan" or any(_scans(v) for v in node.values())
+    return isinstance(node, list) and any(_scans(v) for v in node)
 
-    def scan(node) -> bool:
-        if isinstance(node, dict):
-            return node.get("observation") == "scan" or any(scan(v) for v in node.values())
-        return isinstance(node, list) and any(scan(v) for v in node)
+
+def loops_in(doc) -> tuple[str, ...]:
+    """The step loop that a parsed scenario table (not validated) runs: ("scan",) with an
+    ``observation = "scan"`` anywhere in it, else ("pair",)."""
+    return ("scan",) if _scans(doc) else ("pair",)
+
+
+def loops_of(paths) -> tuple[str, ...]:
+    """The step loops that these scenario files run (:func:`loops_in`; read as plain TOML,
+    not validated: a file that is not a regular file or does not parse counts for nothing
+    here, and its run reports it)."""
+    import tomllib
 
     found = set()
     for p in paths:
@@ -90,7 +96,7 @@ def loops_of(paths) -> tuple[str, ...]:
             if not stat.S_ISREG(os.stat(p).st_mode):  # a FIFO would block here
                 continue
             with open(p, "rb") as f:
-                found.add("scan" if scan(tomllib.load(f)) else "pair")
+                found.update(loops_in(tomllib.load(f)))
         except (OSError, ValueError):
             continue
     return tuple(loop for loop in STEP_LOOPS if loop in found)

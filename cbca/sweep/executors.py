@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import cbca
 from cbca.behaviours.registry import default_registry
 from cbca.errors import CbcaError
-from cbca.run import pool_context, warm_up
+from cbca.run import loops_in, pool_context, warm_up
 from cbca.sweep import evaluate
 from cbca.sweep.evaluate import Sample, one_line
 from cbca.sweep.plan import Plan, Progress
@@ -81,8 +81,8 @@ class LocalExecutor:
 
     def __enter__(self) -> LocalExecutor:
         if self.jobs > 1:
-            warm_up()
-            # the processes fork at the first submit, after map() has run one sample here
+            # the processes fork at the first submit, after map() has warmed the core and
+            # run one sample here
             self.pool = self._new_pool()
         return self
 
@@ -135,6 +135,7 @@ class LocalExecutor:
         """Evaluate ``(index, values)`` samples; results sorted by index."""
         n = len(samples)
         out: list[Sample] = []
+        warm_up(loops_in(raw))  # the step loop of the base (a no-op once warm)
         if self.pool is None or n <= 1:
             for k, (i, v) in enumerate(samples):
                 out.append(evaluate.evaluate_sample(raw, keys, i, v, file))
@@ -186,8 +187,9 @@ def _worker_info() -> dict:
 
 
 def _warm(raw: dict | None = None, keys: Sequence[str] = (), values: tuple = ()) -> bool:
-    """Fill this machine's numba cache: the core, and the kernels of one sample if given."""
-    warm_up()
+    """Fill this machine's numba cache: the core (the step loop of the base, if given) and
+    the kernels of one sample if given."""
+    warm_up(loops_in(raw) if raw is not None else ("pair",))
     if raw is not None:
         evaluate.evaluate_sample(raw, keys, -1, values)
     return True
