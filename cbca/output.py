@@ -505,7 +505,7 @@ class Progress:
     """Renders the runner's events on stderr: a "compiling" step, a bar for long runs and a
     count of files. Draws nothing unless stderr is a terminal and not ``quiet``."""
 
-    COMPILING = "compiling the numba core (first run only, ~15 s)"
+    COMPILING = "compiling the numba core (first run only, ~15-30 s)"
 
     def __init__(self, *, enabled: bool, total: int):
         self.enabled = enabled

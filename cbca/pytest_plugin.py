@@ -128,7 +128,9 @@ def _warm_up(session: pytest.Session) -> None:
     paths = [str(item.path) for item in session.items if isinstance(item, ScenarioItem)]
     loops = runner.loops_of(paths)
     if loops and runner.cache_cold(loops):
-        _say(session.config, "cbca: compiling the numba core (first run only, ~15-40 s)")
+        from cbca.output import Progress
+
+        _say(session.config, f"cbca: {Progress.COMPILING}")
         try:
             runner.warm_up(loops)
         except Exception:  # noqa: BLE001, S110 - see the docstring

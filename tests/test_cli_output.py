@@ -277,7 +277,7 @@ def test_a_cold_cache_shows_the_compiling_step(tmp_path, monkeypatch):
     res = cli("run", write(tmp_path / "s.toml", small("s")), "--no-record")
     assert res.exit_code == 0
     assert warmed == [("pair",)]
-    assert "compiling the numba core (first run only, ~15 s)" in res.stderr
+    assert "compiling the numba core (first run only, ~15-30 s)" in res.stderr
 
 
 def test_cold_cache_detection(tmp_path, monkeypatch):

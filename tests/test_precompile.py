@@ -249,6 +249,23 @@ def test_a_sweep_warms_the_step_loop_of_its_base(monkeypatch):
     assert asked == [("scan",), ("scan",), ("pair",), ("pair",)]
 
 
+def test_a_cold_sweep_says_it_compiles_on_a_terminal(monkeypatch, capsys):
+    import cbca.run
+    from cbca.cli import sweep
+
+    ring = ROOT / "scenarios" / "sweeps" / "crowd-ring.toml"
+    asked = []
+    monkeypatch.setattr(cbca.run, "cache_cold", lambda loops: asked.append(loops) or True)
+    assert not sweep._say_compiling(ring, False)  # not a terminal: nothing, nothing read
+    assert asked == []
+    assert sweep._say_compiling(ring, True)
+    assert asked == [("scan",)]
+    assert "compiling the numba core" in capsys.readouterr().err
+    monkeypatch.setattr(cbca.run, "cache_cold", lambda loops: False)
+    assert not sweep._say_compiling(ring, True)
+    assert capsys.readouterr().err == ""
+
+
 def test_a_scan_only_cold_run_warms_the_scan_loop_only(tmp_path, monkeypatch):
     """What cbca run asks the warm-up for: the loops its files run, when one is cold."""
     from typer.testing import CliRunner

@@ -34,6 +34,24 @@ def _progress_bar(enabled: bool):
     return show
 
 
+def _say_compiling(scenario: Path, enabled: bool) -> bool:
+    """On a terminal, say that the first sample waits for the numba core to compile, when
+    the step loop of the base is not compiled yet (as ``cbca run`` shows it); whether it
+    did."""
+    if not enabled:
+        return False
+    from cbca import run as runner
+
+    loops = runner.loops_of([str(scenario)])
+    if not loops or not runner.cache_cold(loops):
+        return False
+    from cbca.output import Progress
+
+    sys.stderr.write(f"{Progress.COMPILING}\n")
+    sys.stderr.flush()
+    return True
+
+
 @app.command()
 def sweep(
     scenario: Annotated[Path, typer.Argument(help="The base scenario (TOML).", show_default=False)],
@@ -187,7 +205,9 @@ def _run(scenario: Path, options: dict, *, debug: bool):
         if not scenario.is_file():
             _err(f"{scenario}: no such file")
             raise typer.Exit(2)
-        return run_sweep(str(scenario), opts, progress=_progress_bar(sys.stderr.isatty()))
+        tty = sys.stderr.isatty()
+        _say_compiling(scenario, tty)
+        return run_sweep(str(scenario), opts, progress=_progress_bar(tty))
     except typer.Exit:
         raise
     except KeyboardInterrupt:

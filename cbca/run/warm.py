@@ -66,9 +66,9 @@ def _loop_cold(loop: str) -> bool:
 
 def cache_cold(loops=("pair",)) -> bool:
     """Whether one of the step loops ``loops`` ("pair", "scan") has no cached compilation
-    yet, so that the first run compiles it (~15 s each). A guess from file names and times,
-    without importing numba: the index of the loop's function (``_run``, ``_run_scan``)
-    older than its source (or absent) in numba's cache folders."""
+    yet, so that the first run compiles it (~13-25 s each on two cores). A guess from file
+    names and times, without importing numba: the index of the loop's function (``_run``,
+    ``_run_scan``) older than its source (or absent) in numba's cache folders."""
     return any(_loop_cold(loop) for loop in loops)
 
 
