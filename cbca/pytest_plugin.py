@@ -123,11 +123,9 @@ def _warm_up(session: pytest.Session) -> None:
     warm-up that fails leaves the compile to the runs, which report what goes wrong."""
     from cbca import run as runner
 
-    if not runner.cache_cold(runner.STEP_LOOPS):
-        return
     paths = [str(item.path) for item in session.items if isinstance(item, ScenarioItem)]
-    loops = runner.loops_of(paths)
-    if loops and runner.cache_cold(loops):
+    loops = runner.cold_loops(paths)
+    if loops:
         from cbca.output import Progress
 
         _say(session.config, f"cbca: {Progress.COMPILING}")
@@ -139,14 +137,13 @@ def _warm_up(session: pytest.Session) -> None:
 
 def _say(config: pytest.Config, line: str) -> None:
     """A line on pytest's terminal, past its output capture (a long step is not a hang)."""
+    import contextlib
+
     reporter = config.pluginmanager.get_plugin("terminalreporter")
     capture = config.pluginmanager.get_plugin("capturemanager")
     if reporter is None:
         return
-    if capture is None:
-        reporter.write_line(line)
-        return
-    with capture.global_and_fixture_disabled():
+    with capture.global_and_fixture_disabled() if capture else contextlib.nullcontext():
         reporter.write_line(line)
 
 

@@ -270,7 +270,7 @@ def test_a_run_off_a_terminal_has_no_escape_codes(tmp_path):
 
 
 def test_a_cold_cache_shows_the_compiling_step(tmp_path, monkeypatch):
-    monkeypatch.setattr(cbca.run, "cache_cold", lambda loops: True)
+    monkeypatch.setattr(cbca.run.warm, "cache_cold", lambda loops: True)
     warmed = []
     monkeypatch.setattr(cbca.run, "warm_up", lambda loops: warmed.append(loops))
     monkeypatch.setattr(output, "_isatty", lambda stream: True)  # stderr as a terminal

@@ -273,7 +273,7 @@ def test_a_scan_only_cold_run_warms_the_scan_loop_only(tmp_path, monkeypatch):
     import cbca.run
     from cbca.cli import app
 
-    monkeypatch.setattr(cbca.run, "cache_cold", lambda loops: True)
+    monkeypatch.setattr(warm, "cache_cold", lambda loops: True)
     asked = []
     monkeypatch.setattr(cbca.run, "warm_up", lambda loops: asked.append(loops))
     res = CliRunner().invoke(

@@ -170,7 +170,7 @@ def test_a_cold_cache_is_warmed_once_for_the_loops_of_the_selected_items(pyteste
     72-75 s when each loop compiled inside the first run that needed it, 36-39 s with it)."""
     import cbca.run
 
-    monkeypatch.setattr(cbca.run, "cache_cold", lambda loops: True)
+    monkeypatch.setattr(cbca.run.warm, "cache_cold", lambda loops: True)
     asked = []
     monkeypatch.setattr(cbca.run, "warm_up", lambda loops: asked.append(loops))
     put(pytester, "ok.toml", small("ok"))
@@ -185,7 +185,7 @@ def test_a_cold_cache_is_warmed_once_for_the_loops_of_the_selected_items(pyteste
     pytester.runpytest("-p", "no:cacheprovider", "-k", "ok").assert_outcomes(passed=1)
     assert asked == [("pair",)]
     asked.clear()
-    monkeypatch.setattr(cbca.run, "cache_cold", lambda loops: False)
+    monkeypatch.setattr(cbca.run.warm, "cache_cold", lambda loops: False)
     res = pytester.runpytest("-p", "no:cacheprovider")
     res.assert_outcomes(passed=1, failed=1)
     assert asked == []

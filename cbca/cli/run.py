@@ -110,9 +110,8 @@ def run(
 
             if jobs > 1:
                 resume_gc()
-            # the step loops the files run, read only when one of them is not compiled yet
-            loops = runner.loops_of(paths) if runner.cache_cold(runner.STEP_LOOPS) else ()
-            if loops and runner.cache_cold(loops):
+            loops = runner.cold_loops(paths)  # the files read only when a loop is cold
+            if loops:
                 resume_gc()  # compiling makes much cyclic garbage
                 show.compiling()
                 runner.warm_up(loops)

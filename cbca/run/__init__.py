@@ -54,7 +54,7 @@ from cbca.run.outcome import (
     RunResult,
     exit_code,
 )
-from cbca.run.warm import STEP_LOOPS, cache_cold, loops_in, loops_of, warm_up
+from cbca.run.warm import STEP_LOOPS, cache_cold, cold_loops, loops_in, loops_of, warm_up
 
 __all__ = [
     "EXIT_BUG",
@@ -74,6 +74,7 @@ __all__ = [
     "RunResult",
     "cache_cold",
     "clean_leftovers",
+    "cold_loops",
     "evaluate",
     "exit_code",
     "junit_xml",

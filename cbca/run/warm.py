@@ -102,6 +102,16 @@ def loops_of(paths) -> tuple[str, ...]:
     return tuple(loop for loop in STEP_LOOPS if loop in found)
 
 
+def cold_loops(paths) -> tuple[str, ...]:
+    """What a warm-up before these scenario files compiles: the step loops they run
+    (:func:`loops_of`) when one of them is not compiled yet, else () (the files are read
+    only when some loop is cold, so a warm start reads nothing more)."""
+    if not cache_cold(STEP_LOOPS):
+        return ()
+    loops = loops_of(paths)
+    return loops if loops and cache_cold(loops) else ()
+
+
 def _cores() -> int:
     try:
         return len(os.sched_getaffinity(0))
