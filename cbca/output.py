@@ -24,7 +24,7 @@ from typing import Any
 WIDTH = 100
 
 # C0 and C1 control characters, DEL, and the bidirectional overrides that reorder text
-_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u202a-\u202e\u2066-\u2069]")
+_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u2028\u2029\u202a-\u202e\u2066-\u2069]")
 
 
 def safe(text: Any) -> str:

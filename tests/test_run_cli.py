@@ -1192,6 +1192,18 @@ _FUZZ = settings(
 )
 
 
+@pytest.mark.parametrize("odd", ["\x85", "\u2028", "\x1c", "\r"])
+def test_an_agent_name_with_a_line_separator_stays_on_its_error_line(tmp_path, odd):
+    """Found by the fuzzer below: an agent named '0\\x85' was refused, and the error of
+    another agent's target listed the names raw; the CLI then split that line at the NEL
+    (str.splitlines), so its second half named no file."""
+    raw = shipped("antagonistic-pursuer.toml")
+    raw["agents"][0]["name"] = f"0{odd}"
+    path = tmp_path / "odd.toml"
+    path.write_text(tomli_w.dumps(raw), encoding="utf-8")
+    assert check_cli(path, "validate", path) == 2
+
+
 @_OVERFLOW
 @pytest.mark.parametrize("name", [p.name for p in SHIPPED])
 def test_fuzz_mutated_shipped_scenarios(tmp_path, name):

@@ -28,7 +28,9 @@ def _err(msg: str) -> None:
 
 
 def _err_safe(msg: str) -> None:
-    """A message that may quote a user's file: control characters escaped, line by line."""
+    """A message that may quote a user's file: control characters escaped, line by line
+    (lines end at "\n" only: str.splitlines would also end one at a NEL, \x85, or a
+    \u2028 inside a quoted name, and print it as a line break)."""
     from cbca.output import safe
 
-    _err("\n".join(safe(line) for line in str(msg).splitlines()))
+    _err("\n".join(safe(line) for line in str(msg).split("\n")))

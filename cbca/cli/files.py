@@ -20,7 +20,7 @@ def behaviours() -> None:
 
     reg = default_registry()
     text = format_listing(reg)  # the listing ends with its newline
-    typer.echo("\n".join(safe(line) for line in text.splitlines()))
+    typer.echo("\n".join(safe(line) for line in text.rstrip("\n").split("\n")))
 
 
 @app.command()
