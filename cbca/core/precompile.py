@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from numba import types
 
-from cbca.core import motion, observe, pairs, scan, simulate, trajectory
+from cbca.core import scan, simulate, trajectory
 from cbca.core._jit import (
     DISABLE_JIT,
     ENTRY_T,
@@ -83,19 +83,16 @@ RUN_ARGS = _HEAD + (SCHEDULES_T, PAIRS_T, f8_2d, THR_T, i8_1d, f8) + _TAIL
 
 #: What the helper process compiles, in this order: ``(function, argument types)``. First
 #: the two callees of ``_run`` that its typing reaches after ~3 s and ~8 s (so that they
-#: are cached by then), then the set-up steps of ``simulate.simulate``, which run after it.
+#: are cached by then), then the set-up steps of ``simulate.simulate`` (``_setup``), which
+#: run before it but need not be compiled before it.
 #: The order matters: a step loop that needs one of these waits until the helper has it.
 PLAN = (
     # desired_pairs(N, ts, t1, TRJ, DC, ROT, TRIG, exact)
     (trajectory.desired_pairs, (i8, f8, f8, f8_2d, f8_2d, f8_2d, f8_2d, b1)),
     # _pass2(tc, t1, H, laws, ag, mo, sch, tables, counts, dt)
     (simulate._pass2, (f8, f8, f8, LAWS_T, AGENTS_T, MOTION_T, SCHEDULES_T, TABLES_T, i8_1d, f8)),
-    (motion.new_motion, (f8_2d, f8_2d, f8_2d, f8, i8)),
-    (observe.new_schedules, (i8_1d, LAWS_T, i8_1d, f8_2d, f8_2d)),
-    (motion.run_thresholds, (AGENTS_T,)),
-    (motion.new_stats, (i8,)),
-    (simulate._scan_cut, (i8_1d, f8_1d)),
-    (pairs.new_pairs, (f8_2d, f8_1d, f8_1d, f8)),
+    # _setup(laws, ag, X0, V0, pair_r, pair_rbar, dt)
+    (simulate._setup, (LAWS_T, AGENTS_T, f8_2d, f8_2d, f8_1d, f8_1d, f8)),
 )
 
 
@@ -119,11 +116,12 @@ SCAN_ARGS = (
 #: The helper's share of the scan loop, as PLAN's: its heaviest callee, every strategy
 #: agent's step (~4 s, which ``_run_scan``'s typing reaches after ~5 s, through
 #: ``_strategy_steps_parallel``; ``_sweeps`` before it compiles here meanwhile), then the
-#: set-up steps of ``scan.simulate_scan`` but ``_fastest``, which ``_run_scan`` calls first
-#: (the step loop would wait for it). Not ``_strategy_steps_parallel`` itself: a parallel
-#: function loaded from the cache links into a caller that compiles, runs, and is cached,
-#: but that cached caller crashes the next process that loads it (its parallel kernel's
-#: code is missing; tests/test_precompile.py runs the cache in a fresh process).
+#: set-up steps of ``scan.simulate_scan`` (``_setup_scan``; of its callees only the small
+#: ``_fastest`` is also one of ``_run_scan``, whose typing compiles it here, early). Not
+#: ``_strategy_steps_parallel`` itself: a parallel function loaded from the cache links
+#: into a caller that compiles, runs, and is cached, but that cached caller crashes the
+#: next process that loads it (its parallel kernel's code is missing;
+#: tests/test_precompile.py runs the cache in a fresh process).
 SCAN_PLAN = (
     # _strategy_steps(lo, hi, strat, s, tc, t1, dt, ag, mo, sw, cert, pair_rbar)
     (
@@ -131,14 +129,8 @@ SCAN_PLAN = (
         (i8, i8, i8_1d, i8, f8, f8, f8, AGENTS_T, MOTION_T, SWEEPS_T)
         + (types.Tuple((f8_1d, i8_1d, i8_1d)), f8_1d),
     ),
-    PLAN[2],  # new_motion
-    (scan.new_sweeps, (i8, i8, i8, f8_2d, i8_1d, f8)),
-    PLAN[4],  # run_thresholds
-    PLAN[5],  # new_stats
-    (scan._sweep_cut, (i8_1d, f8_2d)),
-    (scan._pair_cut, (i8_1d, f8_2d)),
-    PLAN[7],  # new_pairs
-    (pairs.new_lists, (i8, i8, i8)),
+    # _setup_scan(ag, X0, V0, pair_r, pair_rbar, dt, K)
+    (scan._setup_scan, (AGENTS_T, f8_2d, f8_2d, f8_1d, f8_1d, f8, i8)),
 )
 
 #: Each step loop by the name cbca.run.warm gives it: (its function, its argument types,

@@ -725,6 +725,24 @@ def _run_scan(
     return status, status_t, status_agent, n_rec
 
 
+@jit(python=True)
+def _setup_scan(ag, X0, V0, pair_r, pair_rbar, dt, K):
+    """The scan loop's arrays at the start: (mo, sw, pr, stats, thr, counts, cut, pcut,
+    neighbour lists, their skin). One compiled function for the set-up steps, as
+    cbca.core.simulate._setup: a warm run loads one overload instead of nine."""
+    N = X0.shape[0]
+    n = X0.shape[1]
+    mo = new_motion(X0, V0, ag.TRJ, dt, ag.BP.shape[1])
+    sw = new_sweeps(N, n, K, ag.SP, ag.kind, dt)
+    cut = _sweep_cut(ag.kind, ag.SP)
+    pcut = min(cut, _pair_cut(ag.kind, ag.SP)) if N > CELL_MIN_AGENTS else cut
+    pr = new_pairs(mo.X, pair_r, pair_rbar, pcut)
+    counts = np.zeros(N_TABLES, dtype=np.int64)
+    nl = new_lists(N, n, min(N * (N - 1), 64 * N) if N > CELL_MIN_AGENTS else 1)
+    skin = 2.0 + 2.0 * 10.0 * dt * _fastest(ag.speed_limit)
+    return mo, sw, pr, new_stats(N), run_thresholds(ag), counts, cut, pcut, nl, skin
+
+
 def simulate_scan(
     behs,
     laws,
@@ -755,16 +773,9 @@ def simulate_scan(
     Like cbca.core.simulate.simulate this runs as Python around the compiled set-up steps
     and step loop (docs/architecture.md, "Compiling the core"); nothing compiled calls it.
     """
-    N = X0.shape[0]
-    n = X0.shape[1]
-    mo = new_motion(X0, V0, ag.TRJ, dt, ag.BP.shape[1])
-    sw = new_sweeps(N, n, K, ag.SP, ag.kind, dt)
-    thr = run_thresholds(ag)
-    stats = new_stats(N)
-    cut = _sweep_cut(ag.kind, ag.SP)
-    pcut = min(cut, _pair_cut(ag.kind, ag.SP)) if N > CELL_MIN_AGENTS else cut
-    pr = new_pairs(mo.X, pair_r, pair_rbar, pcut)
-    counts = np.zeros(N_TABLES, dtype=np.int64)
+    mo, sw, pr, stats, thr, counts, cut, pcut, nl, skin = _setup_scan(
+        ag, X0, V0, pair_r, pair_rbar, dt, K
+    )
     status, status_t, status_agent, n_rec = _run_scan(
         behs,
         laws,
@@ -789,8 +800,8 @@ def simulate_scan(
         pair_rbar,
         threads,
         np.flatnonzero(ag.kind == KIND_STRATEGY),
-        new_lists(N, n, min(N * (N - 1), 64 * N) if N > CELL_MIN_AGENTS else 1),
-        2.0 + 2.0 * 10.0 * dt * _fastest(ag.speed_limit),
+        nl,
+        skin,
     )
     return (
         status,

@@ -304,6 +304,19 @@ def _scan_cut(kind, scan_radius):
     return cut + 1.0 if cut > 0.0 else 1e300
 
 
+@jit(python=True)
+def _setup(laws, ag, X0, V0, pair_r, pair_rbar, dt):
+    """The step loop's arrays at the start: (mo, sch, pr, stats, thr, counts, cut). One
+    compiled function for the set-up steps, so that a warm run loads one overload from
+    numba's cache instead of six (~5 ms each; benchmarks/README.md, start-up)."""
+    mo = new_motion(X0, V0, ag.TRJ, dt, ag.BP.shape[1])
+    sch = new_schedules(ag.kind, laws, ag.law_slot, ag.LP, ag.SP)
+    cut = _scan_cut(ag.kind, sch.scan_radius)
+    pr = new_pairs(mo.X, pair_r, pair_rbar, cut)
+    counts = np.zeros(N_TABLES, dtype=np.int64)
+    return mo, sch, pr, new_stats(X0.shape[0]), run_thresholds(ag), counts, cut
+
+
 @jit(_nrt=False, python=True)
 def _run(
     behs,
@@ -467,20 +480,14 @@ def simulate(
     The event tables are filled up to their capacity; the returned counts say how many rows
     each needed (a count above the capacity means: run again with that capacity).
 
-    Called from Python, this runs as Python and each step below loads (or compiles) its own
-    compiled code; the step loop's is the only big one. A compiled twin of the whole
+    Called from Python, this runs as Python around two compiled functions, the set-up steps
+    (``_setup``) and the step loop (``_run``), each loaded (or compiled) on its own; the
+    step loop's is the only big one. A compiled twin of the whole
     function (``simulate_nested``) would compile, and link, the step loop a second time:
     about 2.5 s of a cold first run (benchmarks/README.md, start-up). It exists for
     cbca.core.batch's parallel loop, which compiles it on first use.
     """
-    N = X0.shape[0]
-    mo = new_motion(X0, V0, ag.TRJ, dt, ag.BP.shape[1])
-    sch = new_schedules(ag.kind, laws, ag.law_slot, ag.LP, ag.SP)
-    thr = run_thresholds(ag)
-    stats = new_stats(N)
-    cut = _scan_cut(ag.kind, sch.scan_radius)
-    pr = new_pairs(mo.X, pair_r, pair_rbar, cut)
-    counts = np.zeros(N_TABLES, dtype=np.int64)
+    mo, sch, pr, stats, thr, counts, cut = _setup(laws, ag, X0, V0, pair_r, pair_rbar, dt)
     status, status_t, status_agent, n_rec = _run(
         behs,
         laws,
