@@ -5,15 +5,16 @@ where a warm run's time goes (imports, numba's cache loads, counts of overloads 
 
     python benchmarks/bench_cli.py            # the figures (the cold run compiles: ~20 s)
     python benchmarks/bench_cli.py --quick    # smoke run (CI): warm runs, one repetition
-    python benchmarks/bench_cli.py --against ../old   # also: the cold run of that checkout
+    python benchmarks/bench_cli.py --against ../old   # also: that checkout's warm and cold run
     python benchmarks/bench_cli.py --against ../old --cold-run all  # cold: every scenario
 
-``--against PATH`` runs the cold first run of another checkout of cbca too (on PYTHONPATH,
-each with an empty numba cache of its own), in turns with this tree's, ``--cold N`` times
-each (default 2), and prints the ratio of the medians: the machine's speed swings by a
-quarter over a day, the ratio much less. ``--cold-run all`` makes the cold run the README's
-main job without recordings (``cbca run scenarios/*.toml --no-record``), which compiles
-both step loops and the behaviours' kernels, instead of the 4.6.1 scenario.
+``--against PATH`` runs another checkout of cbca too (on PYTHONPATH), in turns with this
+tree's: the warm run 10 times each, and the cold first run ``--cold N`` times each (default
+2; each with an empty numba cache of its own); it prints the ratios of the medians: the
+machine's speed swings by a quarter over a day, the ratio much less. ``--cold-run all``
+makes the cold run the README's main job without recordings (``cbca run scenarios/*.toml
+--no-record``), which compiles both step loops and the behaviours' kernels, instead of the
+4.6.1 scenario.
 
 On a loaded machine trust the shares of the breakdown (and the counts) more than wall times.
 
@@ -47,7 +48,8 @@ laps = {}
 def lap(name, t=[t0]):
     now = time.perf_counter(); laps[name] = now - t[0]; t[0] = now
 import typer, cbca.cli; lap("typer + cbca.cli")
-import numba; lap("import numba")
+cbca.cli.lean_numba_import()  # as the cbca command does
+import numba; lap("import numba (the command's way)")
 import cbca.core._jit; lap("import cbca.core._jit")
 from numba.core import caching
 loads = []
@@ -123,6 +125,26 @@ def simulation_time(repeat=5) -> float:
     return statistics.median(times)
 
 
+def warm_in_turns(there: Path, env, k):
+    """The warm 4.6.1 run of this tree and of the checkout ``there``, ``k`` times each in
+    turns, both as ``python -m cbca.cli`` with their folder on PYTHONPATH (each its own
+    numba cache, in its tree): (wall, cpu) medians of each."""
+    turns = []
+    for root in (ROOT, there):
+        cmd = [sys.executable, "-m", "cbca.cli", "run", str(root / SCENARIO.relative_to(ROOT))]
+        turns.append((cmd + ["--no-record"], dict(env, PYTHONPATH=str(root)), root))
+    for cmd, e, cwd in turns:
+        wall(cmd, e, 1, cwd=cwd)  # fill the caches
+    times = ([], [])
+    for i in range(k):
+        for j in (0, 1) if i % 2 == 0 else (1, 0):
+            cmd, e, cwd = turns[j]
+            times[j].append(wall(cmd, e, 1, cwd=cwd))
+    return tuple(
+        (statistics.median(t for t, _ in ts), statistics.median(c for _, c in ts)) for ts in times
+    )
+
+
 def breakdown(env) -> dict:
     p = subprocess.run(
         [sys.executable, "-c", BREAKDOWN, str(SCENARIO)],
@@ -140,7 +162,9 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--against", metavar="PATH", help="also the cold run of this checkout")
+    ap.add_argument(
+        "--against", metavar="PATH", help="also the warm and cold runs of this checkout"
+    )
     ap.add_argument("--cold", type=int, default=0, metavar="N", help="cold runs of each")
     ap.add_argument(
         "--cold-run",
@@ -162,6 +186,12 @@ def main() -> None:
         ("cbca run 4.6.1 --no-record, warm cache", *wall(run, env, n), "<= 0.6 s"),
         ("  of which the simulation", sim, sim, "reported"),
     ]
+    warm_ratio = None
+    if args.against:
+        mine, theirs = warm_in_turns(Path(args.against).resolve(), env, 2 * n)
+        rows.append(("  in turns: this tree (python -m cbca.cli)", *mine, "reported"))
+        rows.append((f"  in turns: {args.against}", *theirs, "baseline"))
+        warm_ratio = mine[0] / theirs[0]
     with tempfile.TemporaryDirectory() as d:
         script = Path(d) / "floor.py"
         script.write_text(FLOOR)
@@ -202,6 +232,8 @@ def main() -> None:
     print(f"{'':<44}{'wall':>8}    {'cpu':>8}")
     for name, t, cpu, target in rows:
         print(f"{name:<44}{t:8.3f} s  {cpu:8.3f} s   target {target}")
+    if warm_ratio is not None:
+        print(f"warm run, this tree / {args.against}: {warm_ratio:.3f} (medians, in turns)")
     if ratio is not None:
         print(f"cold run, this tree / {args.against}: {ratio:.3f} (medians, in turns)")
     b = breakdown(env)

@@ -12,6 +12,7 @@ import textwrap
 from pathlib import Path
 
 import numba
+import pytest
 
 from cbca.core import _jit
 
@@ -43,9 +44,16 @@ from cbca.api import simulate
 from cbca.core import _jit
 scn = load({scenario!r})
 res = simulate(scn.agents, scn.duration, scn.dt, record_every=10)
-print(json.dumps({{"light": len(_jit.LIGHT_LOADS),
-                   "arraymath": "numba.np.arraymath" in sys.modules,
-                   "d": res.closest_pair.min_distance}}))
+arraymath = "numba.np.arraymath" in sys.modules
+import numba, numpy as np
+from numba.core.runtime import nrt
+lib = nrt.rtsys._library
+deferred = isinstance(lib, _jit._NRTLibrary) and lib._real is None
+fresh = numba.njit(lambda n: np.ones(n).sum())(3)  # a compile after a light load
+print(json.dumps({{"light": len(_jit.LIGHT_LOADS), "arraymath": arraymath,
+                   "d": res.closest_pair.min_distance,
+                   "nrt_deferred": deferred, "fresh": fresh,
+                   "nrt_after": type(getattr(lib, "_real", lib)).__name__}}))
 """
 
 
@@ -68,9 +76,46 @@ def test_a_warm_run_loads_the_core_without_numbas_registries():
     warm = _run(code)
     assert warm["light"] >= 5  # the core, its kernels, their entries and the laws
     assert not warm["arraymath"]
+    # the NRT's functions were not compiled for the run (_jit._NRTLibrary), and a compile
+    # afterwards, which needs them, compiled them and ran
+    assert warm["nrt_deferred"] and warm["fresh"] == 3.0
+    assert warm["nrt_after"] == full_library_class()
     full = _run(code, {_jit.FULL_REFRESH_ENV: "1"})
     assert full["light"] == 0 and full["arraymath"]  # numba's own load, for comparison
+    assert not full["nrt_deferred"] and full["fresh"] == 3.0
     assert first["d"] == warm["d"] == full["d"]
+
+
+def full_library_class() -> str:
+    from numba.core.codegen import JITCodeLibrary
+
+    return JITCodeLibrary.__name__
+
+
+def test_numbas_nrt_initialisation_is_what_the_light_load_does():
+    """_jit._light_nrt does what numba's rtsys.initialize does but for compiling the NRT's
+    functions, which it defers: a numba whose initialisation does more fails here (its
+    calls and the attributes it sets, read from its source)."""
+    import ast
+    import inspect
+
+    from numba.core.runtime import nrt
+
+    tree = ast.parse(textwrap.dedent(inspect.getsource(type(nrt.rtsys).initialize)))
+    calls = {
+        getattr(n.func, "attr", getattr(n.func, "id", None))
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call)
+    }
+    assert calls == {"memsys_enable_stats", "startswith", "add_symbol", "compile_nrt_functions"}
+    sets = {
+        t.attr
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Assign)
+        for t in n.targets
+        if isinstance(t, ast.Attribute)
+    }
+    assert sets == {"_library", "_init"}
 
 
 _KERNEL = """
@@ -138,3 +183,119 @@ def test_the_scan_loop_imports_no_per_pair_loop():
         "print(json.dumps({'pair': 'cbca.core.simulate' in sys.modules}))"
     )
     assert _run(code) == {"pair": False}
+
+
+# -- the cbca command imports numba without what numba only looks at -------------------------
+
+_LEAN = """
+import json, sys
+{before}
+from cbca.cli import NUMBA_OPTIONALS, lean_numba_import
+lean_numba_import()
+import numba
+from numba.core import config
+from numba.misc import coverage_support
+seen = {{"coverage": coverage_support.coverage_available, "yaml": config._HAVE_YAML,
+         "scipy": "scipy" in sys.modules}}
+left = [m for m in NUMBA_OPTIONALS if m in sys.modules and sys.modules[m] is None]
+import coverage, scipy, yaml  # importable again, as if nothing had happened
+print(json.dumps({{"seen": seen, "left": left,
+                   "hooks": [type(f).__name__ for f in sys.meta_path]}}))
+"""
+
+
+def test_the_cbca_command_imports_numba_without_coverage_scipy_and_yaml(tmp_path):
+    out = _run(_LEAN.format(before=""), cwd=tmp_path)
+    assert out["seen"] == {"coverage": False, "yaml": False, "scipy": False}
+    assert out["left"] == [] and "_LeanNumba" not in out["hooks"]  # one shot, then gone
+    plain = _run("import json, numba, sys\nprint(json.dumps('scipy' in sys.modules))")
+    assert plain is True  # without the hook numba does import scipy: the hook is what hid it
+
+
+def test_the_lean_import_keeps_what_is_already_imported_or_configured(tmp_path):
+    """Coverage imported before numba (``coverage run``, pytest-cov) keeps numba's coverage
+    hooks; a ./.numba_config.yaml keeps numba's reading of it."""
+    out = _run(_LEAN.format(before="import coverage, scipy"), cwd=tmp_path)
+    assert out["seen"] == {"coverage": True, "yaml": False, "scipy": True}
+    (tmp_path / ".numba_config.yaml").write_text("# nothing set\n")
+    out = _run(_LEAN.format(before=""), cwd=tmp_path)
+    assert out["seen"] == {"coverage": False, "yaml": True, "scipy": False}
+
+
+def test_only_the_cbca_command_imports_numba_lean(monkeypatch):
+    """main() installs the hook when it owns the process (the cbca command), not when a
+    program calls it."""
+    import cbca.cli as cli
+
+    def leave(code):
+        raise SystemExit(code)
+
+    calls = []
+    monkeypatch.setattr(cli, "lean_numba_import", lambda: calls.append("lean"))
+    monkeypatch.setattr(cli, "pause_gc", lambda: None)
+    monkeypatch.setattr(cli, "app", lambda: None)
+    monkeypatch.setattr(cli, "_exit", leave)
+    for owner in (False, True):
+        monkeypatch.setattr(cli, "_owns_process", lambda owner=owner: owner)
+        with pytest.raises(SystemExit):
+            cli.main()
+        assert calls == (["lean"] if owner else [])
+
+
+_LAZY_MOD = """
+from cbca.core._jit import jit
+
+@jit
+def inner(x):
+    return x + 1.0
+
+@jit(python=True)
+def outer(x):
+    return inner(x) * 2.0
+"""
+
+_LAZY = """
+import json, sys
+sys.path.insert(0, {here!r})
+import lazymod
+made = lazymod.inner._cache._real is not None
+r = lazymod.outer(1.0)
+print(json.dumps({{"made_on_import": made, "made": lazymod.inner._cache._real is not None,
+                   "r": r, "kind": type(lazymod.inner._cache).__name__}}))
+"""
+
+
+def test_a_compiled_only_function_makes_its_cache_on_first_use(tmp_path):
+    """Importing makes no numba cache object for the core's compiled-only functions (each
+    finds its folder and writes a test file in it: _jit.LazyCache): the first compile makes
+    it and saves into it; a warm process, whose callers load from the cache with the
+    callee's code inside, never makes it."""
+    (tmp_path / "lazymod.py").write_text(_LAZY_MOD)
+    code = _LAZY.format(here=str(tmp_path))
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    cold = _run(code, env, cwd=tmp_path)
+    assert cold == {"made_on_import": False, "made": True, "r": 4.0, "kind": "LazyCache"}
+    assert any("inner" in p.name for p in (tmp_path / "cache").rglob("*.nbi"))
+    warm = _run(code, env, cwd=tmp_path)
+    assert warm == {"made_on_import": False, "made": False, "r": 4.0, "kind": "LazyCache"}
+
+
+def test_collection_resumes_with_the_start_up_frozen():
+    """cbca.cli.resume_gc turns the collector back on and freezes what existed before (a
+    collection never examines it again); called again, it freezes nothing more."""
+    import gc
+
+    import cbca.cli as cli
+
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        before = gc.get_freeze_count()
+        cli.resume_gc()
+        assert gc.isenabled() and gc.get_freeze_count() > before
+        frozen = gc.get_freeze_count()
+        cli.resume_gc()
+        assert gc.get_freeze_count() == frozen
+    finally:
+        gc.unfreeze()
+        (gc.enable if was else gc.disable)()

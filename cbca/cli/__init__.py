@@ -126,12 +126,14 @@ def main() -> None:
     """Console entry point: a bug in cbca exits 3 with one line (traceback with --debug).
 
     Run as the ``cbca`` command (or ``python -m cbca``), it owns the process: no garbage
-    collection during start-up and no interpreter teardown at the end (:func:`pause_gc`,
+    collection during start-up, numba imported without the modules it only looks at, and
+    no interpreter teardown at the end (:func:`pause_gc`, :func:`lean_numba_import`,
     :func:`_exit`). Called from Python code it ends, as before, with SystemExit.
     """
     owner = _owns_process()
     if owner:
         pause_gc()
+        lean_numba_import()
     try:
         app()
     except SystemExit as e:
@@ -185,9 +187,80 @@ def pause_gc() -> None:
 
 
 def resume_gc() -> None:
+    """Cyclic garbage collection on again (after :func:`pause_gc`), with what the start-up
+    made frozen first (``gc.freeze``: never examined by a collection). Those ~10^5 objects
+    are modules, numba's types and the loaded core: the first collection over them, which
+    found ~10^3 objects of garbage (~0.1 MB), took ~40 ms of a warm ``cbca run``
+    (benchmarks/README.md, start-up); frozen, that garbage stays until the process ends."""
     import gc
 
-    gc.enable()
+    if not gc.isenabled():
+        gc.freeze()
+        gc.enable()
+
+
+#: What ``import numba`` imports only to look at (numba/__init__.py, numba/core/config.py,
+#: numba/misc/coverage_support.py), and why that is not needed in the ``cbca`` process:
+NUMBA_OPTIONALS = {
+    # numba's line-coverage hooks for compiled code: they only matter if coverage runs,
+    # and then it was imported before numba (``coverage run``, pytest-cov), so it is kept
+    "coverage": "hidden unless already imported",
+    # the version check of an installed scipy (>= 1.0): scipy is imported again, normally,
+    # by whatever needs it later (numba's first compile of linear algebra, a test)
+    "scipy": "hidden unless already imported",
+    # numba reads .numba_config.yaml from the working folder with it
+    "yaml": "hidden unless already imported or ./.numba_config.yaml exists",
+}
+
+
+class _LeanNumba:
+    """A one-shot import hook: while numba's own module runs, the modules of
+    :data:`NUMBA_OPTIONALS` look absent to it (``sys.modules[name] = None``, which makes
+    ``import name`` raise ImportError, which numba catches); right after, they are
+    importable again. In the dev install (``pip install -e ".[test]"``) they were ~70 ms of
+    a warm ``cbca run`` of ~0.7 s (benchmarks/README.md, start-up); they cost nothing where
+    they are not installed."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "numba":
+            return None
+        import importlib.machinery
+
+        sys.meta_path.remove(self)
+        spec = importlib.machinery.PathFinder.find_spec(name)
+        if spec is None or not hasattr(spec.loader, "exec_module"):
+            return spec
+        run_module = spec.loader.exec_module
+
+        def exec_module(module):
+            hidden = [m for m in NUMBA_OPTIONALS if m not in sys.modules]
+            if "yaml" in hidden and _numba_config_here():
+                hidden.remove("yaml")
+            for m in hidden:
+                sys.modules[m] = None
+            try:
+                run_module(module)
+            finally:
+                for m in hidden:
+                    if m in sys.modules and sys.modules[m] is None:
+                        del sys.modules[m]
+
+        spec.loader.exec_module = exec_module
+        return spec
+
+
+def _numba_config_here() -> bool:
+    import os
+
+    return os.path.isfile(os.path.join(os.getcwd(), ".numba_config.yaml"))
+
+
+def lean_numba_import() -> None:
+    """Make the process's first ``import numba`` skip :data:`NUMBA_OPTIONALS` (see
+    :class:`_LeanNumba`). Only the ``cbca`` command does this (:func:`main`): a program
+    that imports cbca as a library gets numba exactly as numba ships."""
+    if "numba" not in sys.modules and not any(isinstance(f, _LeanNumba) for f in sys.meta_path):
+        sys.meta_path.insert(0, _LeanNumba())
 
 
 def _exit(code) -> None:

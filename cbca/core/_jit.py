@@ -37,7 +37,7 @@ FULL_REFRESH_ENV = "CBCA_NUMBA_FULL_REFRESH"
 SYMBOL_MODULES = {
     "core/base.py": "numba's C helpers and Python's exceptions: on import of numba",
     "core/externals.py": "C maths: when the target context is made",
-    "core/runtime/nrt.py": "the NRT: initialised by the light load",
+    "core/runtime/nrt.py": "the NRT: initialised by the light load (_light_nrt)",
     "cpython/hashing.py": "the hash secret: imported by the light load",
     "np/ufunc/parallel.py": "the threading layer: by a parallel overload's reload_init",
 }
@@ -78,9 +78,7 @@ def _light_loads():
         mine = getattr(py, "_cbca_light", False) or module.startswith("cbca.")
         if mine:
             if not ready:
-                from numba.core.runtime import nrt
-
-                nrt.rtsys.initialize(target_context)
+                _light_nrt(target_context)
                 import numba.cpython.hashing  # noqa: F401 (the _numba_hashsecret_ symbols)
 
                 ready.append(True)
@@ -96,6 +94,56 @@ def _light_loads():
 
     load_overload._cbca = True
     caching.Cache.load_overload = load_overload
+
+
+class _NRTLibrary:
+    """The NRT's own compiled functions (numba/core/runtime/nrtdynmod.py: ``NRT_incref``,
+    ``NRT_decref``, the atomics), compiled when something first asks for them.
+
+    numba compiles them with LLVM in every process that initialises the NRT: ~30 ms of a
+    warm ``cbca run`` (benchmarks/README.md, start-up). Only a compile needs them (each
+    compiled library links a copy in, numba's ``post_lowering``) and, rarely, a library
+    with an unresolved symbol (numba's RuntimeLinker); code loaded from the cache carries
+    its own copy. So the light load hands this stand-in to numba as ``rtsys.library``; any
+    use of it compiles the real library, as numba's initialisation would have, and
+    forwards to it."""
+
+    def __init__(self, target_context):
+        self._context = target_context
+        self._real = None
+
+    def __getattr__(self, name):
+        if self._real is None:
+            from numba.core.compiler_lock import global_compiler_lock
+            from numba.core.runtime import nrtdynmod
+
+            with global_compiler_lock:
+                if self._real is None:
+                    self._real = nrtdynmod.compile_nrt_functions(self._context)
+        return getattr(self._real, name)
+
+
+def _light_nrt(target_context) -> None:
+    """numba's ``rtsys.initialize(ctx)`` (numba/core/runtime/nrt.py) but for the compile of
+    the NRT's functions, which :class:`_NRTLibrary` defers: the C helpers' symbols
+    registered, statistics switched on if configured. tests/test_startup.py fails when
+    numba's initialisation does anything else."""
+    from llvmlite import binding as ll
+    from numba.core import config
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.runtime import _nrt_python as _nrt
+    from numba.core.runtime import nrt
+
+    rt = nrt.rtsys
+    with global_compiler_lock:
+        if rt._init:
+            return
+        if config.NRT_STATS:
+            _nrt.memsys_enable_stats()
+        for py_name, address in _nrt.c_helpers.items():
+            ll.add_symbol(py_name if py_name.startswith("_") else "NRT_" + py_name, address)
+        rt._library = _NRTLibrary(target_context)
+        rt._init = True
 
 
 def light_load(fn):
@@ -116,6 +164,30 @@ _light_loads()
 #: the CPython wrapper (``python=True``: the driver's steps); only laws and behaviour
 #: entries, which the core calls by address (FunctionRef), keep the C wrapper.
 _NO_C_WRAPPER = {"no_cfunc_wrapper": True}
+
+
+class LazyCache:
+    """numba's ``FunctionCache`` of a function, made when the dispatcher first uses it.
+
+    Making one finds the function's cache folder and checks it is writable by creating a
+    file in it: ~0.2 ms, for each of the core's ~80 functions on import, of which a warm
+    run loads ~10 (benchmarks/README.md, start-up). The dispatcher uses its cache only
+    through attributes (``load_overload``, ``save_overload``, ``flush``, ``cache_path``),
+    which this forwards. A function that numba cannot cache fails on its first compile
+    instead of on import."""
+
+    __slots__ = ("_py_func", "_real")
+
+    def __init__(self, py_func):
+        self._py_func = py_func
+        self._real = None
+
+    def __getattr__(self, name):
+        if self._real is None:
+            from numba.core.caching import FunctionCache
+
+            self._real = FunctionCache(self._py_func)
+        return getattr(self._real, name)
 
 
 class CompiledOnly(Dispatcher):
@@ -144,7 +216,7 @@ def compiled_only(fn, signature=None, **options):
     opts.setdefault("boundscheck", None)
     disp = CompiledOnly(py_func=fn, locals={}, targetoptions=opts)
     if cache:
-        disp.enable_caching()
+        disp._cache = LazyCache(fn)  # what disp.enable_caching() does, on first use
     if signature is not None:
         from numba.core import typeinfer
 

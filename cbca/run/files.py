@@ -186,8 +186,10 @@ def report_json(outcomes: Sequence[Outcome], *, interrupted: int = 0) -> dict:
 
 # -- JUnit XML ------------------------------------------------------------------------------
 
-# XML 1.0 cannot carry most control characters (a scenario name may hold any): \xNN instead
-_NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+# XML 1.0 cannot carry most control characters (a scenario name may hold any): \xNN instead.
+# Kept as a pattern, compiled (and cached by re) on the first use: compiling it takes ~6 ms,
+# which every `cbca run` paid at import, with or without --junit.
+_NOT_XML = "[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]"
 
 
 def _xml_safe(text: str) -> str:
@@ -195,7 +197,7 @@ def _xml_safe(text: str) -> str:
         c = ord(m.group())
         return f"\\x{c:02x}" if c < 0x100 else f"\\u{c:04x}"
 
-    return _NOT_XML.sub(sub, str(text))
+    return re.sub(_NOT_XML, sub, str(text))
 
 
 def _failure_message(o: Outcome) -> str:
