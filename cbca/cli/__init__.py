@@ -200,17 +200,17 @@ def resume_gc() -> None:
 
 
 #: What ``import numba`` imports only to look at (numba/__init__.py, numba/core/config.py,
-#: numba/misc/coverage_support.py), and why that is not needed in the ``cbca`` process:
-NUMBA_OPTIONALS = {
+#: numba/misc/coverage_support.py), each hidden from it unless already imported:
+NUMBA_OPTIONALS = (
     # numba's line-coverage hooks for compiled code: they only matter if coverage runs,
     # and then it was imported before numba (``coverage run``, pytest-cov), so it is kept
-    "coverage": "hidden unless already imported",
+    "coverage",
     # the version check of an installed scipy (>= 1.0): scipy is imported again, normally,
     # by whatever needs it later (numba's first compile of linear algebra, a test)
-    "scipy": "hidden unless already imported",
-    # numba reads .numba_config.yaml from the working folder with it
-    "yaml": "hidden unless already imported or ./.numba_config.yaml exists",
-}
+    "scipy",
+    # numba reads ./.numba_config.yaml with it: kept too when that file exists
+    "yaml",
+)
 
 
 class _LeanNumba:

@@ -96,7 +96,25 @@ def _light_loads():
     caching.Cache.load_overload = load_overload
 
 
-class _NRTLibrary:
+class _OnFirstUse:
+    """A stand-in that makes the object it stands for (:meth:`_make`) when one of its
+    attributes is first asked for, and forwards to it from then on."""
+
+    __slots__ = ("_real",)
+
+    def __init__(self):
+        self._real = None
+
+    def _make(self):
+        raise NotImplementedError
+
+    def __getattr__(self, name):
+        if self._real is None:
+            self._real = self._make()
+        return getattr(self._real, name)
+
+
+class _NRTLibrary(_OnFirstUse):
     """The NRT's own compiled functions (numba/core/runtime/nrtdynmod.py: ``NRT_incref``,
     ``NRT_decref``, the atomics), compiled when something first asks for them.
 
@@ -108,19 +126,20 @@ class _NRTLibrary:
     use of it compiles the real library, as numba's initialisation would have, and
     forwards to it."""
 
+    __slots__ = ("_context",)
+
     def __init__(self, target_context):
+        super().__init__()
         self._context = target_context
-        self._real = None
 
-    def __getattr__(self, name):
-        if self._real is None:
-            from numba.core.compiler_lock import global_compiler_lock
-            from numba.core.runtime import nrtdynmod
+    def _make(self):
+        from numba.core.compiler_lock import global_compiler_lock
+        from numba.core.runtime import nrtdynmod
 
-            with global_compiler_lock:
-                if self._real is None:
-                    self._real = nrtdynmod.compile_nrt_functions(self._context)
-        return getattr(self._real, name)
+        with global_compiler_lock:
+            if self._real is None:
+                return nrtdynmod.compile_nrt_functions(self._context)
+            return self._real
 
 
 def _light_nrt(target_context) -> None:
@@ -166,28 +185,27 @@ _light_loads()
 _NO_C_WRAPPER = {"no_cfunc_wrapper": True}
 
 
-class LazyCache:
+class LazyCache(_OnFirstUse):
     """numba's ``FunctionCache`` of a function, made when the dispatcher first uses it.
 
     Making one finds the function's cache folder and checks it is writable by creating a
     file in it: ~0.2 ms, for each of the core's ~80 functions on import, of which a warm
-    run loads ~10 (benchmarks/README.md, start-up). The dispatcher uses its cache only
+    run uses none: their code is inside the cached callers that Python calls
+    (benchmarks/README.md, start-up). The dispatcher uses its cache only
     through attributes (``load_overload``, ``save_overload``, ``flush``, ``cache_path``),
     which this forwards. A function that numba cannot cache fails on its first compile
     instead of on import."""
 
-    __slots__ = ("_py_func", "_real")
+    __slots__ = ("_py_func",)
 
     def __init__(self, py_func):
+        super().__init__()
         self._py_func = py_func
-        self._real = None
 
-    def __getattr__(self, name):
-        if self._real is None:
-            from numba.core.caching import FunctionCache
+    def _make(self):
+        from numba.core.caching import FunctionCache
 
-            self._real = FunctionCache(self._py_func)
-        return getattr(self._real, name)
+        return FunctionCache(self._py_func)
 
 
 class CompiledOnly(Dispatcher):
