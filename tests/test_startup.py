@@ -45,19 +45,34 @@ from cbca.core import _jit
 scn = load({scenario!r})
 res = simulate(scn.agents, scn.duration, scn.dt, record_every=10)
 arraymath = "numba.np.arraymath" in sys.modules
+arrayobj = "numba.np.arrayobj" in sys.modules
 import numba, numpy as np
+from cbca.core import simulate as core, sampling
+libs = [c.library for d in (core._run, core._setup) for c in d.overloads.values()]
+unparsed = [type(lib).__name__ == "_LightLibrary" and "_cbca_bitcode" in lib.__dict__
+            for lib in libs]
 from numba.core.runtime import nrt
 lib = nrt.rtsys._library
 deferred = isinstance(lib, _jit._NRTLibrary) and lib._real is None
 fresh = numba.njit(lambda n: np.ones(n).sum())(3)  # a compile after a light load
-print(json.dumps({{"light": len(_jit.LIGHT_LOADS), "arraymath": arraymath,
-                   "d": res.closest_pair.min_distance,
+# a compile that links a light-loaded library (its bitcode parsed only now)
+law = _jit.law_kernel(sampling.chapter_law)
+law_lib = law.overloads[law.signatures[0]].library
+law_pending = "_cbca_bitcode" in law_lib.__dict__
+p = np.zeros(sampling.N_LP)
+p[sampling.LP_T0], p[sampling.LP_RHO], p[sampling.LP_ETA_SUM] = 0.5, 0.8, 4.0
+linked = numba.njit(lambda d, p: law(d, True, p) + 0.0)(30.0, p)
+print(json.dumps({{"light": sorted(n.split(" at ")[0][10:] for n in _jit.LIGHT_LOADS),
+                   "arraymath": arraymath, "arrayobj": arrayobj,
+                   "d": res.closest_pair.min_distance, "unparsed": unparsed,
                    "nrt_deferred": deferred, "fresh": fresh,
+                   "law_pending": law_pending, "linked": linked,
+                   "law_parsed_after": "_cbca_bitcode" not in law_lib.__dict__,
                    "nrt_after": type(getattr(lib, "_real", lib)).__name__}}))
 """
 
 
-def _run(code: str, env: dict | None = None, cwd=ROOT) -> dict:
+def _run(code: str, env: dict | None = None, cwd=ROOT):
     proc = subprocess.run(
         [sys.executable, "-c", code],
         capture_output=True,
@@ -74,16 +89,77 @@ def test_a_warm_run_loads_the_core_without_numbas_registries():
     code = _WARM.format(scenario=str(ROOT / "scenarios/paper-4.6.1-noncooperative.toml"))
     first = _run(code)  # compiles the core into the cache if this checkout has not yet
     warm = _run(code)
-    assert warm["light"] >= 5  # the core, its kernels, their entries and the laws
-    assert not warm["arraymath"]
+    # the step loop, its set-up, the law and the obstacle's entry; no kernel: the entry's
+    # code holds it (cbca.behaviours.kernels)
+    assert warm["light"] == ["_run", "_setup", "chapter_law", "trajectory_kinematic__cbca_entry_v2"]
+    assert not warm["arraymath"] and not warm["arrayobj"]  # _jit._light_env
+    # no library's linking bitcode was parsed for the run (_jit._unserialize_light); a
+    # compile that links one parses it then, and its code gives what the law gives
+    assert warm["unparsed"] and all(warm["unparsed"])
+    assert warm["law_pending"] and warm["law_parsed_after"]
+    assert warm["linked"] == max(0.5, 0.8 * 30.0 / 4.0)
     # the NRT's functions were not compiled for the run (_jit._NRTLibrary), and a compile
     # afterwards, which needs them, compiled them and ran
     assert warm["nrt_deferred"] and warm["fresh"] == 3.0
     assert warm["nrt_after"] == full_library_class()
     full = _run(code, {_jit.FULL_REFRESH_ENV: "1"})
-    assert full["light"] == 0 and full["arraymath"]  # numba's own load, for comparison
-    assert not full["nrt_deferred"] and full["fresh"] == 3.0
+    assert full["light"] == [] and full["arraymath"]  # numba's own load, for comparison
+    assert not full["unparsed"] or not any(full["unparsed"])
+    assert not full["nrt_deferred"] and full["fresh"] == 3.0 and full["linked"] == 6.0
     assert first["d"] == warm["d"] == full["d"]
+
+
+_SYMBOLS = """
+import json
+from llvmlite import binding as ll
+from cbca.scenario import load
+from cbca.api import simulate
+from cbca.core import _jit
+loaded = []
+light = _jit._unserialize_light
+def spy(codegen, serialized):  # keeps each light library with its machine code
+    lib = light(codegen, serialized)
+    loaded.append((serialized[2][0], lib))
+    return lib
+_jit._unserialize_light = spy
+scn = load({scenario!r})
+simulate(scn.agents, scn.duration, scn.dt, record_every=10)
+report = []
+for obj, lib in loaded:
+    engine = lib._codegen._engine
+    mod = ll.parse_bitcode(lib._cbca_bitcode)  # what numba's load parses
+    defined = [g for gs in (mod.functions, mod.global_variables) for g in gs
+               if not g.is_declaration]
+    numba_names = {{g.name for g in defined}}
+    private = {{g.name for g in defined if g.linkage == ll.Linkage.private}}
+    mine = _jit.object_symbols(obj)
+    report.append({{"n": len(numba_names), "extra": sorted(mine - numba_names),
+                    "missing": sorted(numba_names - mine - private),
+                    "known": all(engine.is_symbol_defined(x) for x in numba_names - private)}})
+print(json.dumps(report))
+"""
+
+
+def test_the_light_load_knows_the_names_numbas_load_would():
+    """_jit.object_symbols reads from a cached library's machine code the names numba's
+    load takes from its linking bitcode: the same, but for LLVM's private globals (which no
+    symbol table holds and no other module can name). Checked on every library a warm run
+    of 4.6.1 loads; a toolchain that emits symbols otherwise fails here."""
+    code = _SYMBOLS.format(scenario=str(ROOT / "scenarios/paper-4.6.1-noncooperative.toml"))
+    _run(code)  # compiles the core into the cache if this checkout has not yet
+    report = _run(code)
+    assert len(report) == 4  # the step loop, its set-up, the law, the obstacle's entry
+    for lib in report:
+        assert lib["n"] > 0 and lib["extra"] == [] and lib["missing"] == []
+        assert lib["known"]
+    assert max(lib["n"] for lib in report) > 50
+
+
+def test_object_symbols_reads_only_elf64_objects():
+    assert _jit.object_symbols(b"") is None
+    assert _jit.object_symbols(b"\xcf\xfa\xed\xfe" + bytes(60)) is None  # Mach-O
+    assert _jit.object_symbols(b"\x7fELF\x01\x01" + bytes(58)) is None  # 32-bit
+    assert _jit.object_symbols(b"\x7fELF\x02\x01" + bytes(58)) is None  # no sections
 
 
 def full_library_class() -> str:

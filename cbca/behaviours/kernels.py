@@ -5,9 +5,11 @@ its acceleration into ``out[n:]``. A kinematic behaviour (a velocity command) wr
 acceleration: the core reports the velocity it returns. Each kernel keeps its helpers in
 this module (a cached caller does not notice changes in helpers inlined from elsewhere).
 
-Each kernel is compiled (or loaded from numba's cache) the first time it is looked up here,
-``kernels.idle``: a run loads only the kernels it uses (each load costs a warm start-up
-~10 ms; benchmarks/README.md).
+Each kernel becomes a numba function the first time it is looked up here (``kernels.idle``),
+compiled on its first call. The core calls it through its entry (cbca.behaviours.entry),
+compiled with the kernel inlined for exactly ``BEHAVIOUR_SIG``'s argument types: a warm run
+loads the entries of the kernels it uses from numba's cache and no kernel (each load costs a
+warm start-up ~5-10 ms; benchmarks/README.md, start-up).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from __future__ import annotations
 import math
 import threading
 
-from cbca.core._jit import BEHAVIOUR_SIG, jit_sig
+from cbca.core._jit import jit
 
 _PLAIN: dict = {}
 _LOCK = threading.Lock()
@@ -176,7 +178,7 @@ def __getattr__(name):
     with _LOCK:
         kernel = globals().get(name)
         if kernel is None:
-            kernel = globals()[name] = jit_sig(BEHAVIOUR_SIG)(fn)
+            kernel = globals()[name] = jit(fn, python=True)
     return kernel
 
 

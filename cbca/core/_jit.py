@@ -10,6 +10,7 @@ reports) instead of raising inside a kernel.
 from __future__ import annotations
 
 import os
+import sys
 import types as pytypes
 import warnings
 
@@ -57,20 +58,31 @@ def _light_loads():
     (benchmarks/README.md, start-up). Machine code needs none of that, only its symbols
     (SYMBOL_MODULES): the light load initialises the NRT and imports the hash secret, as the
     refresh would, and leaves the rest to the first compile, which refreshes the contexts
-    itself (numba's CompilerBase).
+    itself (numba's CompilerBase). Each library is rebuilt without parsing its linking
+    bitcode (:func:`_unserialize_light`), and the environments of numba's own functions
+    inlined into it without importing their modules (:func:`_light_env`).
 
     Only functions of cbca's own modules and the entries cbca makes for behaviour kernels
     (``light_load``) load this way; any other function, and any overload the light load
     does not find or cannot rebuild, goes through numba's own load.
     """
-    from numba.core import caching
+    from numba.core import caching, environment
 
     if os.environ.get(FULL_REFRESH_ENV, "") not in ("", "0"):
         return
     numba_load = caching.Cache.load_overload
     if getattr(numba_load, "_cbca", False):
         return
+    numba_rebuild_env = environment._rebuild_env
     ready = []
+
+    def _rebuild_env_light(modname, consts, env_name):
+        # numba/core/environment.py _rebuild_env, but for a module of numba's own that is
+        # not imported yet (see _light_env)
+        env = environment.lookup_environment(env_name)
+        if env is None and modname not in sys.modules and modname.startswith("numba."):
+            return _light_env(environment.Environment, modname, consts, env_name)
+        return numba_rebuild_env(modname, consts, env_name)
 
     def load_overload(self, sig, target_context):
         py = getattr(self, "_py_func", None)
@@ -82,11 +94,17 @@ def _light_loads():
                 import numba.cpython.hashing  # noqa: F401 (the _numba_hashsecret_ symbols)
 
                 ready.append(True)
+            codegen = target_context.codegen()
+            codegen.unserialize_library = _unserialize_light.__get__(codegen)
+            environment._rebuild_env = _rebuild_env_light
             try:
                 with self._guard_against_spurious_io_errors():
                     data = self._load_overload(sig, target_context)
             except Exception:  # not rebuilt this way: numba's own load decides
                 data = None
+            finally:
+                del codegen.unserialize_library
+                environment._rebuild_env = numba_rebuild_env
             if data is not None:
                 LIGHT_LOADS.append(self._name)
                 return data
@@ -94,6 +112,119 @@ def _light_loads():
 
     load_overload._cbca = True
     caching.Cache.load_overload = load_overload
+
+
+def _light_env(cls, modname, consts, env_name):
+    """The environment of an implementation of numba's own, rebuilt without importing its
+    module (numba/core/environment.py ``_rebuild_env`` imports it to hand its ``__dict__``
+    over as the environment's globals).
+
+    The core's cached code carries the environments of the numba functions inlined into it
+    (``np.empty``, ``np.zeros``, ``carray``: ``numba.np.arrayobj``, whose import pulls in
+    numba's strings, random numbers and sorts: ~20-30 ms of a warm ``cbca run``;
+    benchmarks/README.md, start-up). Compiled nopython code reads an environment's
+    constants only; its globals are read by object-mode code alone (numba/core/pylowering.py),
+    which numba's implementation modules do not have, and by numba's own Python, for
+    ``__name__`` only (``Environment.can_cache``, ``__reduce__``): so the globals here hold
+    ``__name__``. A later compile that makes the same environment gets this one from numba's
+    memo, as it would have got the imported one."""
+    env = cls({"__name__": modname})
+    env.consts[:] = consts
+    env.env_name = env_name
+    cls._memo[env_name] = env
+    return env
+
+
+def _unserialize_light(codegen, serialized):
+    """numba's ``unserialize_library`` for a cached library of machine code (its ``'object'``
+    kind, numba/core/codegen.py ``_unserialize``) but for its *linking module*, the LLVM
+    bitcode of the whole library kept beside the machine code for linking it into a later
+    compile: numba parses it on every load and walks its functions and globals to learn the
+    names the library defines. For the core's step loop that is ~370 kB of bitcode, and
+    ~90 ms of a warm ``cbca run`` on the five libraries it loads (benchmarks/README.md,
+    start-up). Here the names come from the machine code's own symbol table
+    (:func:`object_symbols`), and the bitcode is parsed only if a compile links the library
+    (:class:`_LightLibrary`). Anything but an ELF object of the JIT's own library class goes
+    numba's way."""
+    from numba.core.codegen import JITCodeLibrary
+
+    name, kind, data = serialized
+    symbols = None
+    if kind == "object" and codegen._library_class is JITCodeLibrary:
+        symbols = object_symbols(data[0])
+    if symbols is None:
+        return type(codegen).unserialize_library(codegen, serialized)
+    object_code, linking_bitcode = data
+    library = codegen.create_library(name)
+    library.enable_object_caching()
+    library._set_compiled_object(object_code)
+    library.__class__ = _light_library_class()
+    library._cbca_bitcode = linking_bitcode
+    library._finalize_final_module()
+    codegen._engine._defined_symbols |= symbols
+    return library
+
+
+_LIGHT_LIBRARY = []
+
+
+def _light_library_class():
+    """numba's JIT library class, with its linking module parsed on first use (made once,
+    on the first light load: numba's codegen is imported by then)."""
+    if not _LIGHT_LIBRARY:
+        from llvmlite import binding as ll
+        from numba.core.codegen import JITCodeLibrary
+
+        class _LightLibrary(JITCodeLibrary):
+            """A library loaded by :func:`_unserialize_light`: numba's linking module is
+            parsed from the kept bitcode when a compile first asks for it."""
+
+            def _get_module_for_linking(self):
+                bitcode = self.__dict__.pop("_cbca_bitcode", None)
+                if bitcode is not None:
+                    self._shared_module = ll.parse_bitcode(bitcode)
+                return super()._get_module_for_linking()
+
+        _LIGHT_LIBRARY.append(_LightLibrary)
+    return _LIGHT_LIBRARY[0]
+
+
+def object_symbols(obj: bytes) -> set[str] | None:
+    """The names an ELF64 little-endian object (what numba's JIT caches on Linux) defines:
+    every named function, object or untyped symbol of its symbol table that is not undefined,
+    whatever its binding. None for any other format (numba's own load then decides).
+
+    These are the names numba's ``JitEngine._load_defined_symbols`` takes from the linking
+    module, but for LLVM's private globals (string constants and the like), which no symbol
+    table holds and which numba never looks up: a private name is visible in its own module
+    only. tests/test_startup.py checks that on the core's cached libraries."""
+    import struct
+
+    if len(obj) < 64 or obj[:6] != b"\x7fELF\x02\x01":
+        return None
+    shoff = int.from_bytes(obj[0x28:0x30], "little")
+    shentsize = int.from_bytes(obj[0x3A:0x3C], "little")
+    shnum = int.from_bytes(obj[0x3C:0x3E], "little")
+    if shnum == 0 or shentsize < 64 or shoff + shnum * shentsize > len(obj):
+        return None
+    # (sh_name, sh_type, sh_flags, sh_addr, sh_offset, sh_size, sh_link, ...)
+    headers = [struct.unpack_from("<IIQQQQII", obj, shoff + k * shentsize) for k in range(shnum)]
+    names: set[str] = set()
+    found = False
+    for _, sh_type, _, _, offset, size, link, _ in headers:
+        if sh_type != 2 or link >= shnum:  # SHT_SYMTAB
+            continue
+        found = True
+        strings = headers[link][4]
+        for st_name, st_info, _, st_shndx, _, _ in struct.iter_unpack(
+            "<IBBHQQ", obj[offset : offset + size - size % 24]
+        ):
+            # defined (not SHN_UNDEF), named, of type NOTYPE, OBJECT, FUNC, COMMON or TLS
+            if st_shndx == 0 or st_name == 0 or (st_info & 0xF) not in (0, 1, 2, 5, 6):
+                continue
+            start = strings + st_name
+            names.add(obj[start : obj.index(b"\0", start)].decode("utf-8", "replace"))
+    return names if found else None
 
 
 class _OnFirstUse:
