@@ -308,6 +308,7 @@ def test_only_the_cbca_command_imports_numba_lean(monkeypatch):
 
     calls = []
     monkeypatch.setattr(cli, "lean_numba_import", lambda: calls.append("lean"))
+    monkeypatch.setattr(cli, "only_the_command_named", lambda argv: calls.append("only"))
     monkeypatch.setattr(cli, "pause_gc", lambda: None)
     monkeypatch.setattr(cli, "app", lambda: None)
     monkeypatch.setattr(cli, "_exit", leave)
@@ -315,7 +316,55 @@ def test_only_the_cbca_command_imports_numba_lean(monkeypatch):
         monkeypatch.setattr(cli, "_owns_process", lambda owner=owner: owner)
         with pytest.raises(SystemExit):
             cli.main()
-        assert calls == (["lean"] if owner else [])
+        assert calls == (["lean", "only"] if owner else [])
+
+
+def test_the_cbca_command_builds_only_the_command_it_runs(monkeypatch):
+    import typer.main
+
+    import cbca.cli as cli
+
+    everything = list(cli.app.registered_commands)
+
+    def names():
+        return [
+            c.name or typer.main.get_command_name(c.callback.__name__)
+            for c in cli.app.registered_commands
+        ]
+
+    full = names()
+    assert {"run", "validate", "new-behaviour", "sweep"} <= set(full)
+    for argv, kept in (
+        (["cbca", "run", "a.toml"], ["run"]),
+        (["cbca", "new-behaviour", "x"], ["new-behaviour"]),
+        (["cbca"], None),
+        (["cbca", "--version"], None),
+        (["cbca", "rn", "a.toml"], None),  # the group's did-you-mean needs them all
+    ):
+        monkeypatch.setattr(cli.app, "registered_commands", list(everything))
+        cli.only_the_command_named(argv)
+        assert names() == (kept or full)
+
+
+def test_a_command_built_alone_parses_and_helps_as_in_the_whole_app():
+    """The command that `cbca run` builds alone gives the help and the errors it gives
+    built with the others (only the program's name in the usage line differs)."""
+    env = {**os.environ, "COLUMNS": "100", "NO_COLOR": "1", "TERM": "dumb"}
+    alone = [sys.executable, "-m", "cbca.cli"]
+    whole = [
+        sys.executable,
+        "-c",
+        "import sys; from cbca.cli import app; sys.argv[0] = 'cbca'; app()",
+    ]
+    for args in (["run", "--help"], ["run", "--bogus"], ["validate"]):
+        outs = []
+        for cmd in (alone, whole):
+            proc = subprocess.run(cmd + args, capture_output=True, text=True, cwd=ROOT, env=env)
+            text = (proc.stdout + proc.stderr).replace("python -m cbca.cli", "cbca")
+            text = re.sub(r"Usage: \S+", "Usage: cbca", text)
+            outs.append((proc.returncode, [line.rstrip() for line in text.splitlines()]))
+        assert outs[0] == outs[1], args
+        assert any(outs[0][1])
 
 
 _LAZY_MOD = """

@@ -134,6 +134,7 @@ def main() -> None:
     if owner:
         pause_gc()
         lean_numba_import()
+        only_the_command_named(sys.argv)
     try:
         app()
     except SystemExit as e:
@@ -156,6 +157,26 @@ def main() -> None:
     if owner:
         _exit(code)
     sys.exit(code)
+
+
+def only_the_command_named(argv: list[str]) -> None:
+    """Keep on :data:`app` only the command that ``argv`` names first (``cbca run ...``):
+    typer builds every registered command's click command, from its signature and type
+    hints, before it parses anything; for the nine a run does not use that is ~10-20 ms of
+    a warm start-up (benchmarks/README.md, start-up). Anything else (no command, an option
+    first, a name that is no command) keeps them all, for the group's help and its
+    did-you-mean. Only :func:`main` calls it, when it owns the process: the app is changed
+    for good."""
+    import typer.main
+
+    name = argv[1] if len(argv) > 1 else ""
+    chosen = [
+        c
+        for c in app.registered_commands
+        if (c.name or typer.main.get_command_name(c.callback.__name__)) == name
+    ]
+    if chosen:
+        app.registered_commands[:] = chosen
 
 
 def _owns_process() -> bool:
