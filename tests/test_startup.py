@@ -155,6 +155,40 @@ def test_the_light_load_knows_the_names_numbas_load_would():
     assert max(lib["n"] for lib in report) > 50
 
 
+_IR = r"""
+@.const.private = private unnamed_addr constant [4 x i8] c"abc\00"
+@visible = global i64 7
+@shared = linkonce_odr global i64 1
+declare i64 @elsewhere(i64)
+define internal i64 @helper(i64 %x) noinline {
+  %y = call i64 @elsewhere(i64 %x)
+  ret i64 %y
+}
+define i64 @entry(i64 %x) {
+  %a = call i64 @helper(i64 %x)
+  %p = load i8, ptr @.const.private
+  %b = load i64, ptr @visible
+  %c = add i64 %a, %b
+  ret i64 %c
+}
+"""
+
+
+def test_object_symbols_names_what_an_object_defines():
+    """On an object LLVM emits here: the external, internal (local) and linkonce (weak)
+    definitions, not the declaration nor the private constant."""
+    import llvmlite.binding as ll
+
+    ll.initialize_native_target()
+    ll.initialize_native_asmprinter()
+    mod = ll.parse_assembly(_IR)
+    machine = ll.Target.from_default_triple().create_target_machine()
+    obj = machine.emit_object(mod)
+    if obj[:4] != b"\x7fELF":
+        pytest.skip("not an ELF platform: the light load goes numba's way there")
+    assert _jit.object_symbols(obj) == {"entry", "helper", "visible", "shared"}
+
+
 def test_object_symbols_reads_only_elf64_objects():
     assert _jit.object_symbols(b"") is None
     assert _jit.object_symbols(b"\xcf\xfa\xed\xfe" + bytes(60)) is None  # Mach-O
