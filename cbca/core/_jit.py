@@ -9,6 +9,7 @@ reports) instead of raising inside a kernel.
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import types as pytypes
@@ -141,8 +142,8 @@ def _unserialize_light(codegen, serialized):
     bitcode of the whole library kept beside the machine code for linking it into a later
     compile: numba parses it on every load and walks its functions and globals to learn the
     names the library defines. For the core's step loop that is ~370 kB of bitcode, and
-    ~90 ms of a warm ``cbca run`` on the five libraries it loads (benchmarks/README.md,
-    start-up). Here the names come from the machine code's own symbol table
+    ~90 ms of a warm 4.6.1 ``cbca run`` over the four libraries it loads
+    (benchmarks/README.md, start-up). Here the names come from the machine code's own symbol table
     (:func:`object_symbols`), and the bitcode is parsed only if a compile links the library
     (:class:`_LightLibrary`). Anything but an ELF object of the JIT's own library class goes
     numba's way."""
@@ -165,28 +166,24 @@ def _unserialize_light(codegen, serialized):
     return library
 
 
-_LIGHT_LIBRARY = []
-
-
+@functools.cache
 def _light_library_class():
-    """numba's JIT library class, with its linking module parsed on first use (made once,
-    on the first light load: numba's codegen is imported by then)."""
-    if not _LIGHT_LIBRARY:
-        from llvmlite import binding as ll
-        from numba.core.codegen import JITCodeLibrary
+    """numba's JIT library class, with its linking module parsed on first use (made on the
+    first light load: numba's codegen is imported by then)."""
+    from llvmlite import binding as ll
+    from numba.core.codegen import JITCodeLibrary
 
-        class _LightLibrary(JITCodeLibrary):
-            """A library loaded by :func:`_unserialize_light`: numba's linking module is
-            parsed from the kept bitcode when a compile first asks for it."""
+    class _LightLibrary(JITCodeLibrary):
+        """A library loaded by :func:`_unserialize_light`: numba's linking module is parsed
+        from the kept bitcode when a compile first asks for it."""
 
-            def _get_module_for_linking(self):
-                bitcode = self.__dict__.pop("_cbca_bitcode", None)
-                if bitcode is not None:
-                    self._shared_module = ll.parse_bitcode(bitcode)
-                return super()._get_module_for_linking()
+        def _get_module_for_linking(self):
+            bitcode = self.__dict__.pop("_cbca_bitcode", None)
+            if bitcode is not None:
+                self._shared_module = ll.parse_bitcode(bitcode)
+            return super()._get_module_for_linking()
 
-        _LIGHT_LIBRARY.append(_LightLibrary)
-    return _LIGHT_LIBRARY[0]
+    return _LightLibrary
 
 
 def object_symbols(obj: bytes) -> set[str] | None:
