@@ -24,7 +24,7 @@ _LOCK = threading.Lock()
 
 
 def _kernel(fn):
-    """A kernel of BEHAVIOUR_SIG, compiled on first lookup (:func:`__getattr__`)."""
+    """A kernel of BEHAVIOUR_SIG, made a numba function on first lookup (:func:`__getattr__`)."""
     _PLAIN[fn.__name__] = fn
     return fn
 

@@ -416,7 +416,7 @@ def jit(fn=None, *, python=False, **overrides):
 
 def jit_sig(signature, **overrides):
     """``numba.njit`` with an explicit signature: compiled (or loaded) eagerly, for Python
-    to call (cbca.core.batch's entry, the built-in behaviour kernels)."""
+    to call (cbca.core.batch's entry)."""
     opts = {**OPTIONS, **_NO_C_WRAPPER, **overrides}
     return numba.njit(signature, **opts)
 
