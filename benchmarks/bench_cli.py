@@ -73,9 +73,13 @@ print(json.dumps({"laps": laps, "loads": loads, "sim": sim}))
 
 #: The floor of any warm start that runs numba code: import numba and load one trivial
 #: cache=True function from numba's cache. Run from a scratch folder, which holds it;
-#: argv[1] "light": loaded the way cbca loads its own (cbca.core._jit.light_load).
+#: argv[1] "light": numba imported as the cbca command imports it (cbca.cli, so typer too)
+#: and the function loaded the way cbca loads its own (cbca.core._jit.light_load).
 FLOOR = r"""
 import sys
+if sys.argv[1:] == ["light"]:
+    import cbca.cli
+    cbca.cli.lean_numba_import()
 import numba
 if sys.argv[1:] == ["light"]:
     from cbca.core._jit import light_load
@@ -196,12 +200,13 @@ def main() -> None:
         script = Path(d) / "floor.py"
         script.write_text(FLOOR)
         floor_env = dict(env, NUMBA_CACHE_DIR=str(Path(d) / "cache"))
-        for how, label in (("numba", "numba's load"), ("light", "cbca's load")):
+        for how, label in (
+            ("numba", "floor: numba + 1 cached fn, numba's load"),
+            ("light", "floor: typer, lean numba, 1 fn, cbca's load"),
+        ):
             cmd = [sys.executable, str(script), how]
             wall(cmd, floor_env, 1)  # fill the cache
-            rows.append(
-                (f"floor: numba + 1 cached fn, {label}", *wall(cmd, floor_env, n), "reported")
-            )
+            rows.append((label, *wall(cmd, floor_env, n), "reported"))
     ratio = None
     if not args.quick:
         k = args.cold or (2 if args.against else 1)

@@ -104,7 +104,7 @@ def test_a_warm_run_loads_the_core_without_numbas_registries():
     assert warm["nrt_after"] == full_library_class()
     full = _run(code, {_jit.FULL_REFRESH_ENV: "1"})
     assert full["light"] == [] and full["arraymath"]  # numba's own load, for comparison
-    assert not full["unparsed"] or not any(full["unparsed"])
+    assert not any(full["unparsed"])
     assert not full["nrt_deferred"] and full["fresh"] == 3.0 and full["linked"] == 6.0
     assert first["d"] == warm["d"] == full["d"]
 
